@@ -1,0 +1,62 @@
+"""Skeletons: the 31-joint Xia/CMU source skeleton and the 21-joint model skeleton.
+
+The model works on world positions of 21 joints, taken from the 31-joint CMU
+skeleton of the Xia dataset by dropping the joints whose offset to their
+parent is zero (duplicates that add no motion). Positions are computed by FK on
+all 31 joints first; then the 21 are selected (``MODEL_SOURCE_INDICES``).
+"""
+
+from __future__ import annotations
+
+SOURCE_NAMES: tuple[str, ...] = (
+    "Hips",                                                       # 0
+    "LHipJoint", "LeftUpLeg", "LeftLeg", "LeftFoot", "LeftToeBase",   # 1-5
+    "RHipJoint", "RightUpLeg", "RightLeg", "RightFoot", "RightToeBase",  # 6-10
+    "LowerBack", "Spine", "Spine1", "Neck", "Neck1", "Head",      # 11-16
+    "LeftShoulder", "LeftArm", "LeftForeArm", "LeftHand",         # 17-20
+    "LeftFingerBase", "LeftHandIndex1", "LThumb",                 # 21-23
+    "RightShoulder", "RightArm", "RightForeArm", "RightHand",     # 24-27
+    "RightFingerBase", "RightHandIndex1", "RThumb",               # 28-30
+)
+SOURCE_PARENTS: tuple[int, ...] = (
+    -1, 0, 1, 2, 3, 4, 0, 6, 7, 8, 9, 0, 11, 12, 13, 14, 15,
+    13, 17, 18, 19, 20, 21, 20, 13, 24, 25, 26, 27, 28, 27,
+)
+
+MODEL_SOURCE_INDICES: tuple[int, ...] = (
+    0, 2, 3, 4, 5, 7, 8, 9, 10, 12, 13, 15, 16, 18, 19, 20, 22, 25, 26, 27, 29)
+MODEL_PARENTS: tuple[int, ...] = (
+    -1, 0, 1, 2, 3, 0, 5, 6, 7, 0, 9, 10, 11, 10, 13, 14, 15, 10, 17, 18, 19)
+MODEL_NAMES: tuple[str, ...] = tuple(SOURCE_NAMES[i] for i in MODEL_SOURCE_INDICES)
+NUM_JOINTS = len(MODEL_NAMES)
+
+
+def model_index(name: str) -> int:
+    """Index of a joint of the 21-joint model skeleton by its CMU name."""
+    return MODEL_NAMES.index(name)
+
+
+# Joints of the model skeleton that the preprocessing and the renders use.
+ROOT = model_index("Hips")
+LEFT_HIP, RIGHT_HIP = model_index("LeftUpLeg"), model_index("RightUpLeg")
+LEFT_SHOULDER, RIGHT_SHOULDER = model_index("LeftArm"), model_index("RightArm")
+FOOT_JOINTS = tuple(model_index(n) for n in
+                    ("LeftFoot", "LeftToeBase", "RightFoot", "RightToeBase"))
+HEAD = model_index("Head")
+
+# Left/right mirror pairs of the model skeleton (for augmentation and checks).
+MIRROR = tuple(
+    MODEL_NAMES.index(n.replace("Left", "#").replace("Right", "Left").replace("#", "Right"))
+    for n in MODEL_NAMES)
+
+
+def model_edges() -> tuple[tuple[int, int], ...]:
+    """(child, parent) bones of the 21-joint model skeleton."""
+    return tuple((j, p) for j, p in enumerate(MODEL_PARENTS) if p >= 0)
+
+
+def check_parents(parents: tuple[int, ...]) -> None:
+    """Raises ValueError unless every parent index precedes its child."""
+    for j, p in enumerate(parents):
+        if not -1 <= p < j:
+            raise ValueError(f"joint {j} has parent {p}; parents must come before children")

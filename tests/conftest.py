@@ -1,0 +1,30 @@
+"""Shared test set-up: two fake CPU devices (set before JAX starts) and the real-data folders."""
+
+import os
+
+os.environ.setdefault("XLA_FLAGS", "--xla_force_host_platform_device_count=2")
+os.environ.setdefault("JAX_PLATFORMS", "cpu")
+
+import pathlib  # noqa: E402
+
+import pytest  # noqa: E402
+
+REPO = pathlib.Path(__file__).resolve().parents[1]
+DATA = REPO.parent / "shared" / "data"
+
+
+def data_dir(name: str) -> pathlib.Path:
+    """A folder of ../shared/data, or a skip with the reason when it is absent."""
+    path = DATA / name
+    if not path.is_dir() or not any(path.glob("*.bvh")):
+        pytest.skip(f"real data folder {path} is absent (it lives beside the repository as ../shared/data)")
+    return path
+
+
+@pytest.fixture
+def xia_dir() -> pathlib.Path:
+    return data_dir("xia")
+
+
+def all_real_bvh() -> list[pathlib.Path]:
+    return sorted(DATA.glob("*/*.bvh")) if DATA.is_dir() else []
