@@ -19,8 +19,11 @@ joint's position channels replace its OFFSET; FK is
 from __future__ import annotations
 
 import dataclasses
+import io
 import math
 import os
+import re
+import warnings
 from typing import Sequence
 
 import numpy as np
@@ -241,37 +244,80 @@ def read(path: str | os.PathLike) -> Motion:
         raise BVHError(f"{path}: is a directory, not a BVH file") from None
     except OSError as e:
         raise BVHError(f"{path}: cannot be read ({e.strerror})") from None
+    return parse(raw, path)
+
+
+# Parsed hierarchies by their exact header bytes: a dataset's files usually share one header.
+_HEADERS: dict[bytes, dict] = {}
+_MOTION_RE = re.compile(rb"^[ \t]*MOTION[ \t]*\r?$", re.MULTILINE | re.IGNORECASE)
+
+
+def _decode(raw: bytes) -> str:
     try:
-        text = raw.decode("utf-8")
+        return raw.decode("utf-8")
     except UnicodeDecodeError:
-        text = raw.decode("latin-1")
-    return parse(text, path)
+        return raw.decode("latin-1")
 
 
-def parse(text: str, path: str = "<string>") -> Motion:
-    """Parses BVH text; ``path`` is only used in error messages."""
-    lines = text.replace("\r\n", "\n").replace("\r", "\n").split("\n")
-    motion_line = _find_motion_line(lines)
-    hierarchy_lines = lines if motion_line is None else lines[:motion_line - 1]
-    tokens = _Tokens(path, hierarchy_lines, motion_line)
-    skeleton = _parse_hierarchy(tokens)
-    if motion_line is None:
-        raise tokens.error(len(lines), "no MOTION section after the hierarchy; "
-                           "the file is truncated or not a BVH file")
-    frames, frame_time, values = _parse_motion(path, lines, motion_line, skeleton["num_channels"])
-    return Motion(
-        names=skeleton["names"], parents=np.asarray(skeleton["parents"], dtype=np.int64),
-        offsets=np.asarray(skeleton["offsets"], dtype=np.float64).reshape(-1, 3),
-        channels=skeleton["channels"], end_sites=skeleton["end_sites"],
-        frame_time=frame_time, values=values, channel_tokens=skeleton["channel_tokens"])
+def _split_lines(text: str) -> list[str]:
+    return text.replace("\r\n", "\n").replace("\r", "\n").split("\n")
 
 
-def _find_motion_line(lines: Sequence[str]) -> int | None:
-    for number, line in enumerate(lines, start=1):
-        stripped = line.strip()
-        if stripped.upper() == "MOTION":
-            return number
-    return None
+def parse(data: bytes | str, path: str = "<string>") -> Motion:
+    """Parses BVH text or bytes; ``path`` is only used in error messages."""
+    if isinstance(data, str):
+        data = data.encode("utf-8")
+    found = _MOTION_RE.search(data)
+    head = data if found is None else data[:found.start()]
+    motion_line = None if found is None else head.count(b"\n") + 1
+    hierarchy_lines = _split_lines(_decode(head))
+    if found is not None:
+        hierarchy_lines = hierarchy_lines[:motion_line - 1]
+    skeleton = _HEADERS.get(head) if found is not None else None
+    if skeleton is None:
+        tokens = _Tokens(path, hierarchy_lines, motion_line)
+        skeleton = _parse_hierarchy(tokens)
+        if found is None:
+            raise tokens.error(max(len(hierarchy_lines), 1), "no MOTION section after the hierarchy; "
+                               "the file is truncated or not a BVH file")
+        skeleton["parents"] = np.asarray(skeleton["parents"], dtype=np.int64)
+        skeleton["offsets"] = np.asarray(skeleton["offsets"], dtype=np.float64).reshape(-1, 3)
+        if len(_HEADERS) >= 64:
+            _HEADERS.clear()
+        _HEADERS[head] = skeleton
+    num_channels = skeleton["num_channels"]
+    parsed = _parse_motion_fast(data[found.end():], num_channels)
+    if parsed is None:  # unusual layout or malformed: the line-by-line parser explains why
+        lines = _split_lines(_decode(data))
+        parsed = _parse_motion(path, lines, motion_line, num_channels)
+    frames, frame_time, values = parsed
+    return Motion(  # copies, so that editing one Motion never changes another
+        names=list(skeleton["names"]), parents=skeleton["parents"].copy(),
+        offsets=skeleton["offsets"].copy(), channels=list(skeleton["channels"]),
+        end_sites=[(p, o.copy()) for p, o in skeleton["end_sites"]],
+        frame_time=frame_time, values=values, channel_tokens=list(skeleton["channel_tokens"]))
+
+
+def _parse_motion_fast(rest: bytes, num_channels: int) -> tuple[int, float, np.ndarray] | None:
+    """The motion section in the common layout, parsed by NumPy's C reader; None if anything is off."""
+    parts = rest.split(b"\n", 3)
+    if len(parts) < 4 or parts[0].strip() or num_channels == 0:
+        return None
+    frames_line, time_line, block = parts[1].strip(), parts[2].strip(), parts[3]
+    if not (frames_line.startswith(b"Frames:") and time_line.startswith(b"Frame Time:")):
+        return None
+    try:
+        frames = int(frames_line[7:])
+        frame_time = float(time_line[11:])
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            values = np.loadtxt(io.BytesIO(block), dtype=np.float64, comments=None, ndmin=2)
+    except ValueError:
+        return None
+    if (frames <= 0 or values.shape != (frames, num_channels) or not frame_time > 0
+            or not math.isfinite(frame_time) or not np.isfinite(values).all()):
+        return None
+    return frames, frame_time, values
 
 
 def _parse_hierarchy(tokens: _Tokens) -> dict:

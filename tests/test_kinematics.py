@@ -52,6 +52,19 @@ def test_fk_matches_independent_numpy_fk():
     np.testing.assert_allclose(r, chain, atol=1e-12)
 
 
+@pytest.mark.parametrize("parents", [skeleton.MODEL_PARENTS, skeleton.SOURCE_PARENTS, (-1,), (-1, 0, -1, 2)])
+def test_scan_and_unrolled_paths_agree(parents):
+    rng = np.random.default_rng(11)
+    euler, offsets, root = _random_pose(rng, 6, len(parents))
+    rot, lpos = _local(euler, offsets, root)
+    want_rot, want_pos = kinematics.fk(rot, lpos, parents)
+    for unroll in (False, True):
+        got_rot, got_pos = jax.jit(lambda r, p: kinematics.fk(r, p, parents, unroll=unroll))(
+            jnp.asarray(rot, jnp.float32), jnp.asarray(lpos, jnp.float32))
+        np.testing.assert_allclose(got_pos, want_pos, atol=1e-4 * np.abs(want_pos).max())
+        np.testing.assert_allclose(np.abs(np.sum(np.asarray(got_rot) * want_rot, -1)), 1.0, atol=1e-5)
+
+
 def test_fk_accepts_unsorted_depths_and_several_roots():
     parents = (-1, 0, -1, 2, 1, 3, 0)
     rng = np.random.default_rng(1)
