@@ -1,0 +1,143 @@
+"""Preprocessing of motion clips: resampling, canonical placement, windows, standardisation.
+
+Pure NumPy functions over [frames, joints, 3] world positions of the 21-joint
+model skeleton (y up). The defaults follow SPEC 3.2: 30 fps, ground at y = 0,
+first frame's root at the origin facing +z, windows of 32 frames with stride
+4, edge padding with a mask for short clips, and per-(joint, axis) mean and
+standard deviation of the training split.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from jaxstyle import skeleton
+
+
+def resample(positions: np.ndarray, src_fps: float, dst_fps: float) -> np.ndarray:
+    """Positions [F, J, 3] at `src_fps` resampled to `dst_fps`.
+
+    When the ratio is a whole number (120 -> 30) every n-th frame is kept, as
+    the peers do; otherwise positions are interpolated linearly in time.
+    """
+    if src_fps <= 0 or dst_fps <= 0:
+        raise ValueError(f"frame rates must be positive, got {src_fps} and {dst_fps}")
+    ratio = src_fps / dst_fps
+    step = round(ratio)
+    if step >= 1 and abs(ratio - step) < 1e-3 * step:
+        return positions[::step]
+    frames = positions.shape[0]
+    duration = (frames - 1) / src_fps
+    times = np.arange(int(np.floor(duration * dst_fps + 1e-9)) + 1) / dst_fps
+    src = times * src_fps
+    low = np.clip(np.floor(src).astype(int), 0, frames - 1)
+    high = np.minimum(low + 1, frames - 1)
+    w = (src - low)[:, None, None]
+    return positions[low] * (1 - w) + positions[high] * w
+
+
+def facing_yaw(positions: np.ndarray) -> float:
+    """Heading angle (radians about +y) of one pose [J, 3]: 0 when facing +z.
+
+    The forward direction is horizontal and perpendicular to the shoulder and
+    hip lines: forward = across x up, with across = (left - right) shoulders + hips.
+    """
+    across = (positions[skeleton.LEFT_SHOULDER] - positions[skeleton.RIGHT_SHOULDER]
+              + positions[skeleton.LEFT_HIP] - positions[skeleton.RIGHT_HIP])
+    forward = np.cross(across, np.array([0.0, 1.0, 0.0]))
+    if np.hypot(forward[0], forward[2]) < 1e-9:
+        return 0.0
+    return float(np.arctan2(forward[0], forward[2]))
+
+
+def rotate_y(positions: np.ndarray, angle: float) -> np.ndarray:
+    """Positions [..., 3] turned by `angle` radians about +y (x toward -z for positive angles)."""
+    c, s = np.cos(angle), np.sin(angle)
+    x, y, z = positions[..., 0], positions[..., 1], positions[..., 2]
+    return np.stack([c * x + s * z, y, -s * x + c * z], axis=-1)
+
+
+@dataclasses.dataclass(frozen=True)
+class Placement:
+    """The rigid move that puts a clip in canonical placement: p' = R_y(yaw) (p - offset)."""
+
+    offset: np.ndarray  # [3]
+    yaw: float
+
+    def apply(self, positions: np.ndarray) -> np.ndarray:
+        return rotate_y(positions - self.offset, self.yaw)
+
+    def undo(self, positions: np.ndarray) -> np.ndarray:
+        return rotate_y(positions, -self.yaw) + self.offset
+
+
+def canonical_placement(positions: np.ndarray, *, floor: bool = True, origin: bool = True,
+                        facing: bool = True, frame: int = 0) -> Placement:
+    """The placement that grounds a clip [F, J, 3] and puts frame `frame`'s root at the origin facing +z.
+
+    floor: the lowest foot-joint height over the clip goes to y = 0.
+    origin: the root of `frame` goes to x = z = 0.
+    facing: the heading of `frame` (from hips and shoulders) becomes +z.
+    """
+    offset = np.zeros(3)
+    if floor:
+        offset[1] = positions[:, list(skeleton.FOOT_JOINTS), 1].min()
+    if origin:
+        offset[[0, 2]] = positions[frame, skeleton.ROOT, [0, 2]]
+    yaw = -facing_yaw(positions[frame]) if facing else 0.0
+    return Placement(offset, yaw)
+
+
+def window_starts(length: int, window: int, stride: int) -> list[int]:
+    """Start frames of the windows of a clip: every `stride` frames, plus one flush with the end."""
+    if length <= window:
+        return [0]
+    starts = list(range(0, length - window + 1, stride))
+    if starts[-1] != length - window:
+        starts.append(length - window)
+    return starts
+
+
+def cut_window(positions: np.ndarray, start: int, window: int) -> tuple[np.ndarray, int]:
+    """A [window, J, 3] slice from `start`, padded by repeating the last frame; and its valid length."""
+    piece = positions[start:start + window]
+    length = piece.shape[0]
+    if length < window:
+        pad = np.repeat(piece[-1:], window - length, axis=0)
+        piece = np.concatenate([piece, pad], axis=0)
+    return piece, length
+
+
+def windows(positions: np.ndarray, window: int, stride: int,
+            per_window_placement: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """All windows of one canonically placed clip [F, J, 3].
+
+    Returns windows [N, window, J, 3], valid lengths [N] and start frames [N].
+    With `per_window_placement`, each window is moved so that its own first
+    frame's root is at the origin facing +z (heights are kept).
+    """
+    out, lengths, starts = [], [], []
+    for start in window_starts(positions.shape[0], window, stride):
+        piece, length = cut_window(positions, start, window)
+        if per_window_placement:
+            piece = canonical_placement(piece[:length], floor=False).apply(piece)
+        out.append(piece)
+        lengths.append(length)
+        starts.append(start)
+    return np.stack(out), np.asarray(lengths, np.int32), np.asarray(starts, np.int32)
+
+
+def length_mask(lengths: np.ndarray, window: int) -> np.ndarray:
+    """[N, window] booleans: True on the valid frames of each window."""
+    return np.arange(window)[None, :] < np.asarray(lengths)[:, None]
+
+
+def standardization(windows_: np.ndarray, mask: np.ndarray,
+                    min_std: float = 1e-3) -> tuple[np.ndarray, np.ndarray]:
+    """Mean and std [J, 3] over the valid frames of windows [N, T, J, 3]."""
+    valid = windows_[mask]  # [frames, J, 3]
+    mean = valid.mean(axis=0)
+    std = valid.std(axis=0)
+    return mean.astype(np.float32), np.maximum(std, min_std).astype(np.float32)
