@@ -22,7 +22,7 @@ from jaxstyle.data.labels import ACTIONS, STYLES
 from jaxstyle.data.xia import DataError
 
 # Bump when the preprocessing code changes what it produces: old cache entries then miss.
-PREPROCESS_VERSION = 3
+PREPROCESS_VERSION = 4
 DATASETS = ("xia", "synthetic")
 
 
@@ -39,6 +39,7 @@ class DataSpec:
     origin: bool = True          # first frame's root at x = z = 0
     facing: bool = True          # first frame facing +z
     placement: str = "window"    # "window": re-place every window at its own first frame; "clip": once per clip
+    representation: str = "local"  # "local": joints relative to the root (+ root trajectory); "global"
     val_fraction: float = 0.15
     split_seed: int = 0
     synthetic_contents: int = 6  # synthetic contents per action (each rendered in all 8 styles)
@@ -50,6 +51,9 @@ class DataSpec:
             raise DataError(f"unknown dataset {self.dataset!r}; expected one of {', '.join(DATASETS)}")
         if self.placement not in ("window", "clip"):
             raise DataError(f"data.placement must be 'window' or 'clip', got {self.placement!r}")
+        if self.representation not in preprocess.REPRESENTATIONS:
+            raise DataError(f"data.representation must be one of {', '.join(preprocess.REPRESENTATIONS)}, "
+                            f"got {self.representation!r}")
         if self.window < 2 or self.stride < 1:
             raise DataError(f"data.window must be >= 2 and data.stride >= 1, got {self.window} and {self.stride}")
         if not 0 < self.val_fraction < 1:
@@ -76,7 +80,8 @@ class MotionDataset:
     Clip arrays (C clips): clip_names, clip_style, clip_action, clip_group (the
       synthetic content id; -1 for real data), clip_is_val, and clip_frames
       (concatenated canonical positions) with clip_offsets [C + 1].
-    mean, std [J, 3]: standardisation statistics of the training windows.
+    mean, std [J, 3]: standardisation statistics of the training windows in the
+      model's representation (``spec.representation``, see ``normalize``).
     """
 
     spec: DataSpec
@@ -133,12 +138,12 @@ class MotionDataset:
         return self.clip_frames[self.clip_offsets[c]:self.clip_offsets[c + 1]]
 
     def normalize(self, positions: np.ndarray) -> np.ndarray:
-        """Standardised positions (same shape) for the model."""
-        return ((positions - self.mean) / self.std).astype(np.float32)
+        """Model inputs (same shape) from canonical positions [..., J, 3]: representation, then standardisation."""
+        return normalize(positions, self.mean, self.std, self.spec.representation)
 
     def denormalize(self, values: np.ndarray) -> np.ndarray:
-        """Positions from standardised values (same shape)."""
-        return values * self.std + self.mean
+        """Canonical positions [..., J, 3] from model values (the inverse of ``normalize``)."""
+        return denormalize(values, self.mean, self.std, self.spec.representation)
 
     def normalized_windows(self) -> np.ndarray:
         return self.normalize(self.windows)
@@ -146,6 +151,17 @@ class MotionDataset:
     def summary(self) -> str:
         """A table of clips and frames per style x action, and the split sizes."""
         return summary_table(self)
+
+
+def normalize(positions, mean, std, representation: str = "local"):
+    """Model inputs from canonical positions [..., J, 3] (NumPy or JAX)."""
+    out = (preprocess.to_representation(positions, representation) - mean) / std
+    return out.astype(np.float32) if isinstance(out, np.ndarray) else out
+
+
+def denormalize(values, mean, std, representation: str = "local"):
+    """Canonical positions [..., J, 3] from model values (NumPy or JAX)."""
+    return preprocess.from_representation(values * std + mean, representation)
 
 
 def _positions_of(motion: bvh.Motion, spec: DataSpec, name: str) -> np.ndarray:
@@ -221,7 +237,8 @@ def build_arrays(clips: list[tuple[str, int, int, int, np.ndarray]], spec: DataS
     train = ~is_val[win_clip]
     if not train.any():
         raise DataError("the split leaves no training windows; add clips or lower data.val_fraction")
-    mean, std = preprocess.standardization(windows[train], mask[train])
+    mean, std = preprocess.standardization(
+        preprocess.to_representation(windows[train], spec.representation), mask[train])
     offsets = np.concatenate([[0], np.cumsum([p.shape[0] for p in placed])]).astype(np.int64)
     height = float(np.median([retarget.skeleton_height(p) for p in placed]))
     return {

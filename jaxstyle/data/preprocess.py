@@ -134,6 +134,37 @@ def length_mask(lengths: np.ndarray, window: int) -> np.ndarray:
     return np.arange(window)[None, :] < np.asarray(lengths)[:, None]
 
 
+REPRESENTATIONS = ("local", "global")
+
+
+def to_representation(positions, representation: str = "local"):
+    """Positions [..., J, 3] as the model sees them.
+
+    "local": every joint but the root relative to the root, the root where it
+    is (its trajectory in the window's canonical frame). "global": unchanged.
+    Works on NumPy and JAX arrays.
+    """
+    if representation == "global":
+        return positions
+    root = positions[..., :1, :]
+    xp = np if isinstance(positions, np.ndarray) else _jnp()
+    return xp.concatenate([root, positions[..., 1:, :] - root], axis=-2)
+
+
+def from_representation(values, representation: str = "local"):
+    """The inverse of ``to_representation``: world positions [..., J, 3]."""
+    if representation == "global":
+        return values
+    root = values[..., :1, :]
+    xp = np if isinstance(values, np.ndarray) else _jnp()
+    return xp.concatenate([root, values[..., 1:, :] + root], axis=-2)
+
+
+def _jnp():
+    import jax.numpy as jnp
+    return jnp
+
+
 def standardization(windows_: np.ndarray, mask: np.ndarray,
                     min_std: float = 1e-3) -> tuple[np.ndarray, np.ndarray]:
     """Mean and std [J, 3] over the valid frames of windows [N, T, J, 3]."""

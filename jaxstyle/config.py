@@ -1,0 +1,73 @@
+"""The default configuration; the files in configs/ start from it and override fields.
+
+Every field can be overridden on the command line, e.g.
+``--config.train.batch_size=40 --config.model.dim=32``; a misspelt field is rejected.
+"""
+
+from __future__ import annotations
+
+import ml_collections
+
+
+def base_config() -> ml_collections.ConfigDict:
+    """All fields with the paper's values where the paper gives them (section 4.2)."""
+    c = ml_collections.ConfigDict()
+    c.seed = 0
+    c.dataset = "xia"            # "xia" (BVH files in data_dir) or "synthetic" (embedded)
+    c.data_dir = ""              # folder of Xia BVH files (dataset "xia")
+    c.cache_dir = ""             # preprocessing cache; "" = $JAXSTYLE_CACHE or ~/.cache/jaxstyle
+
+    c.data = ml_collections.ConfigDict()
+    c.data.fps = 30.0            # frames per second after resampling (Xia is 120)
+    c.data.window = 32           # frames per training window
+    c.data.stride = 4            # frames between window starts
+    c.data.floor = True          # lowest foot point of each clip at y = 0
+    c.data.origin = True         # root of the first frame at x = z = 0
+    c.data.facing = True         # first frame turned to face +z
+    c.data.placement = "window"  # "window": every window re-placed at its first frame; "clip": once per clip
+    c.data.representation = "local"  # model input: "local" (joints relative to the root, plus the root) or "global"
+    c.data.val_fraction = 0.15   # file-level validation share (paper: 85/15)
+    c.data.split_seed = 0
+    c.data.synthetic_contents = 6   # synthetic: contents per action, each rendered in 8 styles
+    c.data.synthetic_seed = 0
+    c.data.synthetic_fps = 60.0
+
+    c.model = ml_collections.ConfigDict()
+    c.model.dim = 64             # D, feature size
+    c.model.depth = 2            # L, stacked blocks
+    c.model.heads = 4            # attention heads
+    c.model.mlp_ratio = 2        # hidden units of every MLP = mlp_ratio * D
+    c.model.latent_dim = 64      # generator latent z
+    c.model.blocks = "both"      # "both" (SA and TA), "spatial" (SA only), "temporal" (TA only)
+    c.model.layer_norm = True    # pre-LayerNorm in SA/TA blocks
+    c.model.projection_head = True  # MLP head before each contrastive loss (as in Khosla et al.)
+
+    c.loss = ml_collections.ConfigDict()
+    c.loss.temperature = 0.8     # tau of both supervised contrastive losses
+    c.loss.recon = 1.0           # stylizer self-reconstruction
+    c.loss.style_con = 1.0       # style contrastive loss on SF (style labels)
+    c.loss.content_con = 1.0     # content contrastive loss on CF (action labels)
+    c.loss.content_pre = 0.0     # content preservation (ablations c, f, g)
+    c.loss.velocity = 1.0        # weight of the velocity term inside both reconstruction losses
+    c.loss.gen_recon = 1.0       # generator reconstruction
+    c.loss.kl = 1e-3             # generator KL weight
+
+    c.train = ml_collections.ConfigDict()
+    c.train.generator = True     # train the motion generator branch
+    c.train.stylizer = True      # train the stylizer branch
+    c.train.batch_size = 20
+    c.train.learning_rate = 1e-3
+    c.train.grad_clip = 1.0      # global-norm clipping; 0 disables
+    c.train.num_steps = 3000
+    c.train.log_every = 100
+    c.train.eval_every = 500
+    c.train.checkpoint_every = 500
+    c.train.keep_checkpoints = 3
+    c.train.progress_bar = True  # shown only on a terminal and on process 0
+
+    c.distributed = ml_collections.ConfigDict()
+    c.distributed.enabled = False   # call jax.distributed.initialize before anything else
+    c.distributed.coordinator_address = ""  # "" = auto-detect (Slurm, Open MPI, TPU)
+    c.distributed.num_processes = 0         # 0 = auto-detect
+    c.distributed.process_id = -1           # -1 = auto-detect
+    return c

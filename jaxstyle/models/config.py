@@ -1,0 +1,48 @@
+"""Model hyper-parameters (paper section 4.2: D = 64, L = 2)."""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+BLOCK_SETS = ("both", "spatial", "temporal")
+
+
+@dataclasses.dataclass(frozen=True)
+class ModelConfig:
+    """Sizes of every network; `blocks` selects SA+TA (paper), SA only or TA only (Table 5 a/b)."""
+
+    joints: int = 21
+    frames: int = 32
+    dim: int = 64
+    depth: int = 2
+    heads: int = 4
+    mlp_ratio: int = 2
+    latent_dim: int = 64
+    num_actions: int = 6
+    blocks: str = "both"
+    layer_norm: bool = True
+    projection_head: bool = True
+
+    def __post_init__(self):
+        if self.blocks not in BLOCK_SETS:
+            raise ValueError(f"model.blocks must be one of {', '.join(BLOCK_SETS)}, got {self.blocks!r}")
+        if self.dim % self.heads:
+            raise ValueError(f"model.dim ({self.dim}) must be a multiple of model.heads ({self.heads})")
+        if self.depth < 1:
+            raise ValueError(f"model.depth must be at least 1, got {self.depth}")
+
+    @property
+    def spatial(self) -> bool:
+        return self.blocks in ("both", "spatial")
+
+    @property
+    def temporal(self) -> bool:
+        return self.blocks in ("both", "temporal")
+
+    @classmethod
+    def from_config(cls, config: Any) -> "ModelConfig":
+        """From a training config: its `model` section and the data window length."""
+        fields = {f.name for f in dataclasses.fields(cls)}
+        values = {k: config.model[k] for k in config.model.keys() if k in fields}
+        return cls(frames=int(config.data.window), **values)

@@ -1,0 +1,73 @@
+"""The stylizer (the paper's second branch): style extractor + content extractor + style injector."""
+
+from __future__ import annotations
+
+import jax
+from flax import nnx
+
+from jaxstyle.models.config import ModelConfig
+from jaxstyle.models.content_extractor import ContentExtractor
+from jaxstyle.models.pooling import pool, pool_time
+from jaxstyle.models.style_extractor import StyleExtractor
+from jaxstyle.models.style_injector import StyleInjector
+
+
+class ProjectionHead(nnx.Module):
+    """Linear, GELU, linear: pooled features [B, D] -> [B, D] for a contrastive loss."""
+
+    def __init__(self, dim: int, *, rngs: nnx.Rngs):
+        self.fc1 = nnx.Linear(dim, dim, rngs=rngs)
+        self.fc2 = nnx.Linear(dim, dim, rngs=rngs)
+
+    def __call__(self, x: jax.Array) -> jax.Array:
+        return self.fc2(jax.nn.gelu(self.fc1(x)))
+
+
+class Stylizer(nnx.Module):
+    """Transfers the style of a reference motion onto a content motion (standardised positions)."""
+
+    def __init__(self, cfg: ModelConfig, *, rngs: nnx.Rngs):
+        self.style_extractor = StyleExtractor(cfg, rngs=rngs)
+        self.content_extractor = ContentExtractor(cfg, rngs=rngs)
+        self.style_injector = StyleInjector(cfg, rngs=rngs)
+        # Projection heads of the two contrastive losses (Khosla et al. 2020 use one too).
+        self.style_head = ProjectionHead(cfg.dim, rngs=rngs) if cfg.projection_head else None
+        self.content_head = ProjectionHead(cfg.dim, rngs=rngs) if cfg.projection_head else None
+
+    def style_features(self, x: jax.Array, mask: jax.Array | None = None) -> jax.Array:
+        """SF [B, T, J, D] of reference motions [B, T, J, 3]."""
+        return self.style_extractor(x, mask)
+
+    def content_features(self, x: jax.Array, mask: jax.Array | None = None) -> jax.Array:
+        """CF [B, T, J, D] of content motions [B, T, J, 3]."""
+        return self.content_extractor(x, mask)
+
+    @staticmethod
+    def style_code(sf: jax.Array, mask: jax.Array | None = None) -> jax.Array:
+        """The per-joint style code [B, J, D]: SF averaged over the reference's valid frames."""
+        return pool_time(sf, mask)
+
+    @staticmethod
+    def pooled(features: jax.Array, mask: jax.Array | None = None) -> jax.Array:
+        """Clip-level features [B, D] (what the contrastive losses compare)."""
+        return pool(features, mask)
+
+    def style_embedding(self, sf: jax.Array, mask: jax.Array | None = None) -> jax.Array:
+        """What the style contrastive loss compares: pooled SF [B, D], through the projection head if any."""
+        pooled = self.pooled(sf, mask)
+        return self.style_head(pooled) if self.style_head is not None else pooled
+
+    def content_embedding(self, cf: jax.Array, mask: jax.Array | None = None) -> jax.Array:
+        """What the content contrastive loss compares: pooled CF [B, D], through the projection head if any."""
+        pooled = self.pooled(cf, mask)
+        return self.content_head(pooled) if self.content_head is not None else pooled
+
+    def inject(self, cf: jax.Array, style_code: jax.Array, mask: jax.Array | None = None) -> jax.Array:
+        """Stylized motion [B, T, J, 3] from CF [B, T, J, D] and a style code [B, J, D]."""
+        return self.style_injector(cf, style_code, mask)
+
+    def __call__(self, content: jax.Array, content_mask: jax.Array | None, style: jax.Array,
+                 style_mask: jax.Array | None) -> jax.Array:
+        """Content [B, T, J, 3] in the style of `style` [B, T', J, 3] -> [B, T, J, 3]."""
+        code = self.style_code(self.style_features(style, style_mask), style_mask)
+        return self.inject(self.content_features(content, content_mask), code, content_mask)

@@ -1,0 +1,31 @@
+"""The style injection shared by TADA and SADA: AdaIN whose strength is gated by the local context."""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+from flax import nnx
+
+from jaxstyle.nn.adain import adain
+from jaxstyle.nn.instance_norm import instance_norm
+
+
+class DynamicAdaIN(nnx.Module):
+    """AdaIN of x [B, T, J, D] with (gamma, beta) from a style code [B, J, D], gated per position.
+
+    n = IN(x) over `axis`; (gamma, beta) = Linear(style); g = sigmoid(W n + U style) in (0, 1);
+    out = n * (1 + g * gamma) + g * beta. The gate g depends on each frame and
+    joint, so the style is injected more strongly where the content calls for it.
+    """
+
+    def __init__(self, dim: int, axis: int, *, rngs: nnx.Rngs):
+        self.axis = axis
+        self.to_gamma_beta = nnx.Linear(dim, 2 * dim, rngs=rngs)
+        self.gate_content = nnx.Linear(dim, dim, rngs=rngs)
+        self.gate_style = nnx.Linear(dim, dim, use_bias=False, rngs=rngs)
+
+    def __call__(self, x: jax.Array, style: jax.Array, mask: jax.Array | None = None) -> jax.Array:
+        gamma, beta = jnp.split(self.to_gamma_beta(style)[:, None], 2, axis=-1)  # [B, 1, J, D] each
+        gate = jax.nn.sigmoid(self.gate_content(instance_norm(x, self.axis, mask))
+                              + self.gate_style(style)[:, None])
+        return adain(x, 1.0 + gate * gamma, gate * beta, self.axis, mask)

@@ -1,0 +1,98 @@
+"""The files beside the checkpoints that make a run directory self-contained.
+
+<workdir>/config.json     the resolved config
+<workdir>/dataset.json    dataset identity (cache key), settings, label names, standardisation, split
+<workdir>/train.txt, val.txt   the split as file names
+<workdir>/skeleton.bvh    one frame of a training clip's skeleton (the template for BVH output)
+
+``eval.py`` and ``python -m jaxstyle`` rebuild everything from these.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import pathlib
+from typing import Any
+
+import ml_collections
+import numpy as np
+
+from jaxstyle import bvh
+from jaxstyle.data import MotionDataset, synthetic
+
+# Config sections that must match for a checkpoint to be resumed or evaluated.
+STRUCTURAL = ("model", "data", "dataset")
+
+
+class RunError(ValueError):
+    """A run directory that cannot be used; the message says why and what to do."""
+
+
+def write(workdir: pathlib.Path, config: ml_collections.ConfigDict, ds: MotionDataset) -> None:
+    """Writes config.json, dataset.json, the split files and skeleton.bvh."""
+    workdir.mkdir(parents=True, exist_ok=True)
+    (workdir / "config.json").write_text(config.to_json_best_effort(indent=1, sort_keys=True) + "\n")
+    info = {
+        "dataset": ds.spec.dataset, "key": ds.key, "spec": dataclasses.asdict(ds.spec),
+        "styles": list(ds.styles), "actions": list(ds.actions),
+        "fps": ds.spec.fps, "window": ds.spec.window, "height": ds.height,
+        "mean": np.asarray(ds.mean).tolist(), "std": np.asarray(ds.std).tolist(),
+        "train_files": ds.train_files, "val_files": ds.val_files,
+        "train_windows": int(len(ds.train_indices)), "val_windows": int(len(ds.val_indices)),
+        "synthetic": ds.spec.dataset == "synthetic",
+    }
+    (workdir / "dataset.json").write_text(json.dumps(info, indent=1) + "\n")
+    (workdir / "train.txt").write_text("".join(f + "\n" for f in ds.train_files))
+    (workdir / "val.txt").write_text("".join(f + "\n" for f in ds.val_files))
+    bvh.write(workdir / "skeleton.bvh", skeleton_template(ds))
+
+
+def skeleton_template(ds: MotionDataset) -> bvh.Motion:
+    """One frame of the skeleton the data came from: a training file, or the synthetic skeleton."""
+    if ds.spec.dataset == "xia":
+        first = pathlib.Path(ds.spec.data_dir) / ds.train_files[0]
+        return bvh.select_frames(bvh.read(first), slice(0, 1))
+    rest = np.zeros((1, len(synthetic.NAMES), 4))
+    rest[..., 0] = 1.0
+    root = np.array([[0.0, float(-synthetic.rest_offsets()[:, 1].min()), 0.0]])
+    return synthetic.motion_from_rotations(rest, root, synthetic.rest_offsets(), 1.0 / ds.spec.fps)
+
+
+def read_config(workdir: str | pathlib.Path) -> ml_collections.ConfigDict:
+    """The config a run was trained with."""
+    path = pathlib.Path(workdir) / "config.json"
+    if not path.is_file():
+        raise RunError(f"{workdir}: no config.json; this is not a jaxstyle run directory "
+                       "(train one with `python train.py --config ... --workdir DIR`)")
+    try:
+        return ml_collections.ConfigDict(json.loads(path.read_text()))
+    except json.JSONDecodeError as e:
+        raise RunError(f"{path}:{e.lineno}: config.json is damaged ({e.msg})") from None
+
+
+def read_dataset_info(workdir: str | pathlib.Path) -> dict[str, Any]:
+    path = pathlib.Path(workdir) / "dataset.json"
+    if not path.is_file():
+        raise RunError(f"{workdir}: no dataset.json beside the checkpoints; the run directory is "
+                       "incomplete (retrain, or copy the whole directory)")
+    return json.loads(path.read_text())
+
+
+def _flatten(d: Any, prefix: str = "") -> dict[str, Any]:
+    if isinstance(d, dict):
+        out = {}
+        for k, v in d.items():
+            out.update(_flatten(v, f"{prefix}{k}."))
+        return out
+    return {prefix[:-1]: d}
+
+
+def config_differences(saved: ml_collections.ConfigDict, current: ml_collections.ConfigDict,
+                       sections: tuple[str, ...] | None = None) -> list[str]:
+    """'field: saved -> current' for every differing field (of `sections`, or all)."""
+    a, b = _flatten(saved.to_dict()), _flatten(current.to_dict())
+    keys = sorted(set(a) | set(b))
+    if sections is not None:
+        keys = [k for k in keys if k.split(".")[0] in sections]
+    return [f"{k}: {a.get(k, '<missing>')!r} -> {b.get(k, '<missing>')!r}" for k in keys if a.get(k) != b.get(k)]

@@ -1,0 +1,102 @@
+"""The two train steps, each a pure jitted function (params, opt_state, batch, key) -> (params, opt_state, metrics).
+
+A batch is a dict of arrays: ``motion`` [B, T, J, 3] standardised positions,
+``mask`` [B, T], ``style`` [B] and ``action`` [B] labels. Batches come from the
+balanced sampler in 2 x 2 squares; the content-preservation loss pairs every
+window with the other style of its square (same action, other style).
+"""
+
+from __future__ import annotations
+
+import functools
+from typing import Callable
+
+import jax
+import jax.numpy as jnp
+import optax
+from flax import nnx
+
+from jaxstyle import losses
+from jaxstyle.training.losses_config import LossConfig
+
+Batch = dict[str, jax.Array]
+
+
+def partner_in_square(batch_size: int) -> jnp.ndarray:
+    """For windows laid out as (s,a), (s,a'), (s',a), (s',a') per square: the (s', a) / (s, a) partner."""
+    base = jnp.asarray([2, 3, 0, 1])
+    return (jnp.arange(batch_size) // 4) * 4 + base[jnp.arange(batch_size) % 4]
+
+
+def stylizer_loss(graphdef: nnx.GraphDef, params: nnx.State, batch: Batch, key: jax.Array,
+                  cfg: LossConfig) -> tuple[jax.Array, dict[str, jax.Array]]:
+    """Total loss and its terms for the stylizer branch."""
+    del key  # the stylizer is deterministic
+    model = nnx.merge(graphdef, params, copy=True)
+    x, m = batch["motion"], batch["mask"]
+    sf = model.style_features(x, m)
+    cf = model.content_features(x, m)
+    code = model.style_code(sf, m)
+    terms = {"recon": losses.reconstruction(model.inject(cf, code, m), x, m, cfg.velocity)}
+    total = cfg.recon * terms["recon"]
+    if cfg.style_con:
+        terms["style_con"] = losses.supervised_contrastive(model.style_embedding(sf, m), batch["style"],
+                                                           cfg.temperature)
+        total = total + cfg.style_con * terms["style_con"]
+    if cfg.content_con:
+        terms["content_con"] = losses.supervised_contrastive(model.content_embedding(cf, m), batch["action"],
+                                                             cfg.temperature)
+        total = total + cfg.content_con * terms["content_con"]
+    if cfg.content_pre:
+        partner = partner_in_square(x.shape[0])
+        transferred = model.inject(cf, code[partner], m)
+        terms["content_pre"] = losses.content_preservation(model.content_features(transferred, m), cf, m)
+        total = total + cfg.content_pre * terms["content_pre"]
+    return total, terms
+
+
+def generator_loss(graphdef: nnx.GraphDef, params: nnx.State, batch: Batch, key: jax.Array,
+                   cfg: LossConfig) -> tuple[jax.Array, dict[str, jax.Array]]:
+    """Total loss and its terms for the motion generator (VAE) branch."""
+    model = nnx.merge(graphdef, params, copy=True)
+    x, m = batch["motion"], batch["mask"]
+    recon, mean, log_var = model(x, m, batch["action"], key)
+    terms = {"recon": losses.reconstruction(recon, x, m, cfg.velocity),
+             "kl": losses.kl_divergence(mean, log_var)}
+    return cfg.gen_recon * terms["recon"] + cfg.kl * terms["kl"], terms
+
+
+LOSSES: dict[str, Callable] = {"generator": generator_loss, "stylizer": stylizer_loss}
+
+
+def make_optimizer(learning_rate: float, grad_clip: float) -> optax.GradientTransformation:
+    """Adam at a fixed learning rate (paper: 1e-3) after global-norm clipping (none when grad_clip <= 0).
+
+    The chain has the same state structure either way, so a run can be resumed
+    with clipping switched on or off.
+    """
+    clip = optax.clip_by_global_norm(grad_clip if grad_clip > 0 else float("inf"))
+    return optax.chain(clip, optax.adam(learning_rate))
+
+
+@functools.lru_cache(maxsize=16)
+def train_step_for(branch: str, graphdef: nnx.GraphDef, learning_rate: float, grad_clip: float,
+                   cfg: LossConfig):
+    """(optimizer, jitted step) of a branch; cached, so runs of one config in a process compile once."""
+    tx = make_optimizer(learning_rate, grad_clip)
+    return tx, make_train_step(branch, graphdef, tx, cfg)
+
+
+def make_train_step(branch: str, graphdef: nnx.GraphDef, tx: optax.GradientTransformation,
+                    cfg: LossConfig, jit: bool = True):
+    """The jitted train step of `branch` ("generator" or "stylizer")."""
+    loss_fn = LOSSES[branch]
+
+    def step(params, opt_state, batch, key):
+        (loss, terms), grads = jax.value_and_grad(
+            lambda p: loss_fn(graphdef, p, batch, key, cfg), has_aux=True)(params)
+        updates, opt_state = tx.update(grads, opt_state, params)
+        params = optax.apply_updates(params, updates)
+        return params, opt_state, {**terms, "loss": loss, "grad_norm": optax.tree.norm(grads)}
+
+    return jax.jit(step, donate_argnums=(0, 1)) if jit else step

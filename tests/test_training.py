@@ -1,0 +1,187 @@
+"""Training: outputs, bit-identical resume, data parallelism, NaN stop, incompatible checkpoints, the CLI."""
+
+import json
+import os
+import pathlib
+import socket
+import subprocess
+import sys
+
+import jax
+import numpy as np
+import optax
+import pytest
+
+from jaxstyle.models import ModelConfig
+from jaxstyle.training import TrainingError, sharding, state, train
+from jaxstyle.training.checkpoint import Checkpoints
+from jaxstyle.training.losses_config import LossConfig
+from jaxstyle.training.steps import make_train_step
+from tiny import tiny_config
+
+REPO = pathlib.Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def cache(tmp_path_factory):
+    return tmp_path_factory.mktemp("cache")
+
+
+def _restore(workdir, step):
+    ckpt = Checkpoints(workdir, read_only=True)
+    try:
+        return ckpt.manager.restore(step)
+    finally:
+        ckpt.close()
+
+
+def test_training_writes_its_outputs_and_losses_fall(cache, tmp_path):
+    config = tiny_config(cache, **{"train.num_steps": 30, "train.log_every": 10, "train.eval_every": 30,
+                                   "train.checkpoint_every": 15})
+    summary = train(config, tmp_path)
+    for name in ("config.json", "dataset.json", "train.txt", "val.txt", "skeleton.bvh", "metrics.jsonl",
+                 "loss_curves.png", "train_summary.json"):
+        assert (tmp_path / name).is_file(), name
+    records = [json.loads(line) for line in (tmp_path / "metrics.jsonl").read_text().splitlines()]
+    train_records = [r for r in records if "stylizer/recon" in r]
+    assert [r["step"] for r in train_records] == [10, 20, 30]
+    for key in ("stylizer/recon", "generator/recon"):
+        assert train_records[-1][key] < train_records[0][key], key
+    assert all(r["steps_per_sec"] > 0 for r in train_records)
+    evals = [r for r in records if "eval/style_ncm" in r]
+    assert evals and 0 <= evals[-1]["eval/style_ncm"] <= 1 and 0 <= evals[-1]["eval/action_ncm"] <= 1
+    assert summary["step"] == 30 and "eval/action_ncm" in summary
+    assert Checkpoints(tmp_path, read_only=True).all_steps() == [15, 30]
+    saved = json.loads((tmp_path / "config.json").read_text())
+    assert saved["model"]["dim"] == 16 and saved["dataset"] == "synthetic"
+
+
+def test_resume_is_bit_identical(cache, tmp_path):
+    straight, resumed = tmp_path / "straight", tmp_path / "resumed"
+    train(tiny_config(cache), straight)
+    train(tiny_config(cache, **{"train.num_steps": 2}), resumed)
+    assert Checkpoints(resumed, read_only=True).latest_step() == 2
+    train(tiny_config(cache), resumed)  # same workdir: continues from step 2
+    a, b = _restore(straight, 4), _restore(resumed, 4)
+    leaves_a, leaves_b = jax.tree.leaves(a), jax.tree.leaves(b)
+    assert len(leaves_a) == len(leaves_b) > 10
+    for x, y in zip(leaves_a, leaves_b):
+        np.testing.assert_array_equal(np.asarray(x), np.asarray(y))
+
+
+def test_nan_loss_stops_training_and_keeps_the_last_good_checkpoint(cache, tmp_path):
+    train(tiny_config(cache, **{"train.num_steps": 2}), tmp_path)
+    before = _restore(tmp_path, 2)
+    config = tiny_config(cache, **{"train.num_steps": 8, "train.learning_rate": 1e30, "train.grad_clip": 0.0,
+                                   "train.checkpoint_every": 100})
+    with pytest.raises(TrainingError, match=r"step \d: the (loss term|gradient norm) '(generator|stylizer)/\w+' "
+                                            r"is (nan|inf|-inf).*last good checkpoint \(step 2\) is intact"):
+        train(config, tmp_path)
+    assert Checkpoints(tmp_path, read_only=True).all_steps() == [2]
+    after = _restore(tmp_path, 2)
+    for x, y in zip(jax.tree.leaves(before), jax.tree.leaves(after)):
+        np.testing.assert_array_equal(np.asarray(x), np.asarray(y))
+
+
+def test_incompatible_config_is_refused_on_resume(cache, tmp_path):
+    train(tiny_config(cache, **{"train.num_steps": 2}), tmp_path)
+    with pytest.raises(TrainingError, match=r"incompatible config: model.dim: 16 -> 32.*new --workdir"):
+        train(tiny_config(cache, **{"train.num_steps": 4, "model.dim": 32}), tmp_path)
+
+
+def test_batch_size_the_data_cannot_fill(cache, tmp_path):
+    from jaxstyle.data import DataError
+    with pytest.raises(DataError, match="multiple of 4"):
+        train(tiny_config(cache, **{"train.batch_size": 6}), tmp_path)
+
+
+def _batch(seed=0, b=8, t=8):
+    rng = np.random.default_rng(seed)
+    return {"motion": rng.normal(size=(b, t, 21, 3)).astype(np.float32),
+            "mask": np.arange(t)[None] < rng.integers(4, t + 1, size=b)[:, None],
+            "style": np.repeat(np.arange(b // 2), 2)[rng.permutation(b)].astype(np.int32) % 8,
+            "action": (np.arange(b) % 3).astype(np.int32)}
+
+
+@pytest.mark.parametrize("branch", ["stylizer", "generator"])
+def test_sharded_step_equals_single_device_step(branch):
+    devices = jax.devices()
+    if len(devices) < 2:
+        pytest.skip("needs XLA_FLAGS=--xla_force_host_platform_device_count=2 (set by conftest.py)")
+    cfg = ModelConfig(frames=8, dim=16, depth=1, heads=2, latent_dim=8)
+    # Plain SGD: Adam turns gradients that are zero up to rounding into +-lr steps, which
+    # would compare rounding noise rather than the sharded computation.
+    tx = optax.sgd(0.05)
+    loss_cfg = LossConfig(content_pre=1.0)
+    results = []
+    for mesh in (sharding.make_mesh(devices[:1]), sharding.make_mesh(devices[:2])):
+        graphdef, params = state.create(branch, cfg, 0)  # fresh: the step donates its inputs
+        step = make_train_step(branch, graphdef, tx, loss_cfg)
+        p = sharding.replicate(params, mesh)
+        o = sharding.replicate(tx.init(params), mesh)
+        with jax.set_mesh(mesh):
+            batch = sharding.shard_batch(_batch(), mesh)
+            if mesh.devices.size == 2:
+                assert batch["motion"].addressable_shards[0].data.shape[0] == 4
+            p, o, metrics = step(p, o, batch, jax.random.key(0))
+            p, o, metrics = step(p, o, sharding.shard_batch(_batch(1), mesh), jax.random.key(1))
+        results.append((jax.device_get(p), jax.device_get(metrics)))
+    (p1, m1), (p2, m2) = results
+    for a, b in zip(jax.tree.leaves(p1), jax.tree.leaves(p2)):
+        np.testing.assert_allclose(np.asarray(a), np.asarray(b), atol=1e-5, rtol=1e-5)
+    for k in m1:
+        np.testing.assert_allclose(m1[k], m2[k], rtol=1e-5, atol=1e-6)
+
+
+def test_batch_size_not_divisible_by_devices():
+    if len(jax.devices()) < 2:
+        pytest.skip("needs two devices")
+    with pytest.raises(ValueError, match="not divisible by the 2 devices"):
+        sharding.check_batch_size(9, sharding.make_mesh())
+
+
+def _run(args, env=None, timeout=240):
+    full_env = {**os.environ, "JAXSTYLE_CACHE": os.environ.get("JAXSTYLE_CACHE", ""), **(env or {})}
+    return subprocess.run([sys.executable, *args], cwd=REPO, capture_output=True, text=True, timeout=timeout,
+                          env=full_env)
+
+
+def test_cli_rejects_a_misspelt_override():
+    result = _run(["train.py", "--config", "configs/quickstart.py", "--config.train.nmu_steps=3"])
+    assert result.returncode != 0
+    assert "nmu_steps" in result.stderr
+
+
+def test_cli_missing_data_folder_is_one_clear_message(tmp_path):
+    result = _run(["train.py", "--config", "configs/xia.py", f"--config.data_dir={tmp_path / 'none'}",
+                   f"--workdir={tmp_path / 'run'}"])
+    assert result.returncode == 2
+    assert "does not exist" in result.stderr and "Traceback" not in result.stderr
+
+
+def _free_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_two_process_data_parallel_step_matches_one_process(tmp_path):
+    """The multi-host path on one machine: two CPU processes joined by jax.distributed (gloo)."""
+    port = _free_port()
+    env = {"XLA_FLAGS": "--xla_force_host_platform_device_count=1", "JAX_PLATFORMS": "cpu"}
+    worker = str(REPO / "tests" / "multihost_worker.py")
+    procs = [subprocess.Popen([sys.executable, worker, f"127.0.0.1:{port}", "2", str(pid), str(tmp_path)],
+                              cwd=REPO, env={**os.environ, **env}, stdout=subprocess.PIPE,
+                              stderr=subprocess.PIPE, text=True) for pid in range(2)]
+    outs = [p.communicate(timeout=240) for p in procs]
+    for p, (out, err) in zip(procs, outs):
+        assert p.returncode == 0, err[-3000:]
+    results = [np.load(tmp_path / f"params_{pid}.npy") for pid in range(2)]
+    np.testing.assert_array_equal(results[0], results[1])
+    # The same two-device step in this process (two fake devices).
+    if len(jax.devices()) < 2:
+        pytest.skip("needs two devices for the single-process reference")
+    sys.path.insert(0, str(REPO / "tests"))
+    from multihost_worker import one_step
+    reference = one_step(sharding.make_mesh(jax.devices()[:2]))
+    np.testing.assert_allclose(results[0], reference, rtol=1e-5, atol=1e-6)
