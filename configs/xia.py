@@ -13,8 +13,8 @@ from jaxstyle.config import base_config
 def get_config():
     config = base_config()
     config.dataset = "xia"
-    config.train.num_steps = 3000
+    config.train.num_steps = 1200
     config.train.log_every = 100
-    config.train.eval_every = 500
-    config.train.checkpoint_every = 500
+    config.train.eval_every = 400
+    config.train.checkpoint_every = 400
     return config

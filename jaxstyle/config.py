@@ -38,6 +38,7 @@ def base_config() -> ml_collections.ConfigDict:
     c.model.heads = 4            # attention heads
     c.model.mlp_ratio = 2        # hidden units of every MLP = mlp_ratio * D
     c.model.latent_dim = 64      # generator latent z
+    c.model.decoder_bases = 16   # generator: learned motion bases mixed by the latent code
     c.model.blocks = "both"      # "both" (SA and TA), "spatial" (SA only), "temporal" (TA only)
     c.model.layer_norm = True    # pre-LayerNorm in SA/TA blocks
     c.model.projection_head = True  # MLP head before each contrastive loss (as in Khosla et al.)
@@ -50,7 +51,7 @@ def base_config() -> ml_collections.ConfigDict:
     c.loss.content_pre = 0.0     # content preservation (ablations c, f, g)
     c.loss.velocity = 1.0        # weight of the velocity term inside both reconstruction losses
     c.loss.gen_recon = 1.0       # generator reconstruction
-    c.loss.kl = 1e-3             # generator KL weight
+    c.loss.kl = 1e-2             # generator KL weight
 
     c.train = ml_collections.ConfigDict()
     c.train.generator = True     # train the motion generator branch

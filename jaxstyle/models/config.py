@@ -19,6 +19,7 @@ class ModelConfig:
     heads: int = 4
     mlp_ratio: int = 2
     latent_dim: int = 64
+    decoder_bases: int = 16
     num_actions: int = 6
     blocks: str = "both"
     layer_norm: bool = True

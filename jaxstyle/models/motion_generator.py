@@ -3,9 +3,10 @@
 The paper does not detail it; this one follows ACTOR's design with the
 paper's blocks. The encoder is L x (SA, TA) pooled to one vector, plus a
 learned per-action token, giving the mean and log-variance of z. The decoder
-starts from learned joint and frame queries and is conditioned on (z, action)
-through L x (TADA, SADA), so that every layer sees the latent code; sampling
-z ~ N(0, I) gives different motions of one action.
+maps (z, action) to a code c, starts from learned frame-and-joint queries plus
+c plus a mix of K learned motion bases weighted by c (so that c can shift
+phase and timing, not only scale), and refines them with L x (SA, TA) before
+a linear map to positions. Sampling z ~ N(0, I) gives different motions of one action.
 """
 
 from __future__ import annotations
@@ -16,8 +17,7 @@ from flax import nnx
 
 from jaxstyle.models.config import ModelConfig
 from jaxstyle.models.pooling import pool
-from jaxstyle.models.style_extractor import StyleExtractor
-from jaxstyle.models.style_injector import StyleInjector
+from jaxstyle.models.style_extractor import StyleExtractor, run_blocks, sa_ta_blocks
 
 
 class MotionGenerator(nnx.Module):
@@ -29,9 +29,13 @@ class MotionGenerator(nnx.Module):
         self.action_token = nnx.Embed(cfg.num_actions, cfg.dim, rngs=rngs)
         self.to_posterior = nnx.Linear(2 * cfg.dim, 2 * cfg.latent_dim, rngs=rngs)
         self.to_code = nnx.Linear(cfg.latent_dim + cfg.dim, cfg.dim, rngs=rngs)
-        self.joint_code = nnx.Param(0.02 * jax.random.normal(rngs.params(), (cfg.joints, cfg.dim)))
-        self.queries = nnx.Param(0.02 * jax.random.normal(rngs.params(), (cfg.frames, cfg.joints, cfg.dim)))
-        self.decoder = StyleInjector(cfg, rngs=rngs)
+        init = lambda shape: nnx.Param(0.02 * jax.random.normal(rngs.params(), shape))  # noqa: E731
+        self.queries = init((cfg.frames, cfg.joints, cfg.dim))
+        self.joint_code = init((cfg.joints, cfg.dim))
+        self.to_weights = nnx.Linear(cfg.dim, cfg.decoder_bases, rngs=rngs)
+        self.bases = init((cfg.decoder_bases, cfg.frames, cfg.joints, cfg.dim))
+        self.decoder = sa_ta_blocks(cfg, rngs=rngs)
+        self.out = nnx.Linear(cfg.dim, 3, rngs=rngs)
 
     def encode(self, x: jax.Array, mask: jax.Array | None, action: jax.Array) -> tuple[jax.Array, jax.Array]:
         """Posterior mean and log-variance [B, Z] of motions [B, T, J, 3] with actions [B]."""
@@ -45,10 +49,9 @@ class MotionGenerator(nnx.Module):
         """Motions [B, T, J, 3] from latents [B, Z] and actions [B]."""
         frames = self.cfg.frames if frames is None else frames
         code = self.to_code(jnp.concatenate([z, self.action_token(action)], axis=-1))  # [B, D]
-        style = code[:, None, :] + self.joint_code[...][None]  # [B, J, D]
-        queries = jnp.broadcast_to(self.queries[...][:frames][None],
-                                   (z.shape[0], frames) + self.queries.shape[1:])
-        return self.decoder(queries, style, mask)
+        h = (self.queries[...][:frames][None] + self.joint_code[...][None, None] + code[:, None, None, :]
+             + jnp.einsum("bk,ktjd->btjd", self.to_weights(code), self.bases[...][:, :frames]))
+        return self.out(run_blocks(self.decoder, h, mask))
 
     def __call__(self, x: jax.Array, mask: jax.Array | None, action: jax.Array,
                  key: jax.Array) -> tuple[jax.Array, jax.Array, jax.Array]:

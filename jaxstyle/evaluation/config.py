@@ -1,0 +1,31 @@
+"""Settings of the evaluation protocol and of the evaluator networks (eval.py's --config)."""
+
+from __future__ import annotations
+
+import ml_collections
+
+
+def eval_config() -> ml_collections.ConfigDict:
+    c = ml_collections.ConfigDict()
+    c.seed = 0                    # evaluator initialisation and training order
+    c.replications = 20           # seeds 0..19; mean +- 1.96 sigma / sqrt(n)
+    c.diversity_pairs = 200       # Action2Motion's S_d
+    c.multimodality_pairs = 20    # Action2Motion's S_l, per action
+    c.transfer_contents = 256     # validation content windows per replication (each x every style)
+    c.examples = 4                # stylized motions drawn in the report
+    c.evaluators_dir = ""         # "" = <cache>/evaluators/<dataset>-<key>-<settings hash>
+
+    c.gru = ml_collections.ConfigDict()
+    c.gru.hidden = 128
+    c.gru.steps = 1500
+    c.gru.batch_size = 64
+    c.gru.learning_rate = 1e-3
+
+    c.stgcn = ml_collections.ConfigDict()
+    c.stgcn.width = -1.0          # channel multiplier; -1 = 1.0 on a GPU/TPU, 0.25 on a CPU
+    c.stgcn.steps = 600           # Park et al. train 3000 iterations at width 1.0 on a GPU
+    c.stgcn.batch_size = 32
+    c.stgcn.learning_rate = 1e-2
+    c.stgcn.weight_decay = 1e-4
+    c.stgcn.dropout = 0.5
+    return c

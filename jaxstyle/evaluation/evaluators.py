@@ -1,0 +1,266 @@
+"""The evaluator networks: training them on a run's training split, caching them, and calling them.
+
+Three evaluators, each a separate network with its own orbax checkpoint:
+
+* ``gru_action``: the GRU action classifier (features for FID, Diversity, Multimodality; Accuracy);
+* ``stgcn_action``: ST-GCN by action (CRA);
+* ``stgcn_style``: ST-GCN by style (SRA).
+
+They are trained on the training windows of the same dataset and split as the
+model (balanced by label), and stored under
+``<dir>/<name>/{checkpoint/, meta.json}``; ``meta.json`` records the dataset
+key, the split file lists and the validation accuracy. A cached evaluator is
+used only when its dataset key and split match the run's.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import json
+import pathlib
+import shutil
+import time
+from typing import Any
+
+import jax
+import numpy as np
+import optax
+import orbax.checkpoint as ocp
+from absl import logging
+from flax import nnx
+
+from jaxstyle import skeleton
+from jaxstyle.data import MotionDataset
+from jaxstyle.evaluation.gru import GRUClassifier
+from jaxstyle.evaluation.stgcn import STGCN
+from jaxstyle.training.run_files import RunError
+
+KINDS = {"gru_action": ("gru", "action"), "stgcn_action": ("stgcn", "action"), "stgcn_style": ("stgcn", "style")}
+
+
+def _make(kind: str, classes: int, cfg) -> nnx.Module:
+    net, _ = KINDS[kind]
+    rngs = nnx.Rngs(int(cfg.seed) + list(KINDS).index(kind))
+    if net == "gru":
+        return GRUClassifier(skeleton.NUM_JOINTS, classes, hidden=int(cfg.gru.hidden), rngs=rngs)
+    return STGCN(classes, width=stgcn_width(cfg), dropout=float(cfg.stgcn.dropout), rngs=rngs)
+
+
+def stgcn_width(cfg) -> float:
+    """The configured ST-GCN width; -1 means 1.0 on a GPU/TPU and 0.25 on a CPU."""
+    width = float(cfg.stgcn.width)
+    if width > 0:
+        return width
+    return 1.0 if jax.default_backend() in ("gpu", "tpu") else 0.25
+
+
+@dataclasses.dataclass
+class Evaluator:
+    """A trained evaluator: call ``predict`` on standardised windows."""
+
+    name: str
+    graphdef: nnx.GraphDef       # evaluation mode (running batch statistics)
+    params: Any
+    rest: Any                    # batch statistics and other non-trainable state
+    meta: dict[str, Any]
+
+    @property
+    def target(self) -> str:
+        return KINDS[self.name][1]
+
+    def predict(self, motion: np.ndarray, lengths: np.ndarray, key: jax.Array,
+                batch: int = 256) -> tuple[np.ndarray, np.ndarray]:
+        """Features [N, F] and logits [N, C] of windows [N, T, J, 3] with valid lengths [N]."""
+        fn = _predict_fn(self.graphdef, KINDS[self.name][0])
+        feats, logits = [], []
+        lengths = np.asarray(lengths, np.int32)
+        for i, start in enumerate(range(0, motion.shape[0], batch)):
+            x, n = motion[start:start + batch], lengths[start:start + batch]
+            count = x.shape[0]
+            if count < batch:  # pad to one batch shape: one compilation for every call
+                x = np.concatenate([x, np.repeat(x[-1:], batch - count, axis=0)])
+                n = np.concatenate([n, np.repeat(n[-1:], batch - count)])
+            f, lg = fn(self.params, self.rest, x, n, jax.random.fold_in(key, i))
+            feats.append(np.asarray(f)[:count])
+            logits.append(np.asarray(lg)[:count])
+        return np.concatenate(feats), np.concatenate(logits)
+
+
+@functools.lru_cache(maxsize=16)
+def _predict_fn(graphdef, net: str):
+    @jax.jit
+    def fn(params, rest, x, lengths, key):
+        model = nnx.merge(graphdef, params, rest, copy=True)
+        return model(x, lengths, key) if net == "gru" else model(x)
+    return fn
+
+
+def _labels(ds: MotionDataset, target: str) -> tuple[np.ndarray, int]:
+    return (ds.action, len(ds.actions)) if target == "action" else (ds.style, len(ds.styles))
+
+
+def _balanced_batches(labels: np.ndarray, indices: np.ndarray, batch: int, seed: int):
+    present = np.unique(labels[indices])
+    by_label = {c: indices[labels[indices] == c] for c in present}
+    step = 0
+    while True:
+        rng = np.random.default_rng([seed, step])
+        chosen = rng.choice(present, size=batch)
+        yield np.asarray([rng.choice(by_label[c]) for c in chosen])
+        step += 1
+
+
+def train_evaluator(name: str, ds: MotionDataset, cfg, progress: bool = True) -> Evaluator:
+    """Trains evaluator `name` on the training windows of `ds`; reports its validation accuracy."""
+    net, target = KINDS[name]
+    labels, classes = _labels(ds, target)
+    model = _make(name, classes, cfg)
+    graphdef, params, rest = nnx.split(model, nnx.Param, ...)
+    eval_graphdef = nnx.split(nnx.view(model, use_running_average=True) if net == "stgcn" else model,
+                              nnx.Param, ...)[0]
+    section = cfg.gru if net == "gru" else cfg.stgcn
+    lr = float(section.learning_rate)
+    if net == "gru":
+        tx = optax.adam(lr)
+    else:  # Park et al.: Adam with L2 weight decay 1e-4, betas (0.99, 0.999)
+        tx = optax.chain(optax.add_decayed_weights(float(section.weight_decay)), optax.adam(lr, b1=0.99))
+    opt_state = tx.init(params)
+    motion = ds.normalized_windows()
+    lengths = ds.lengths.astype(np.int32)
+
+    @jax.jit
+    def step(params, rest, opt_state, x, n, y, key):
+        def loss_fn(p):
+            model = nnx.merge(graphdef, p, rest, copy=True)
+            k1, k2 = jax.random.split(key)
+            _, logits = model(x, n, k1) if net == "gru" else model(x, k2)
+            loss = optax.softmax_cross_entropy_with_integer_labels(logits, y).mean()
+            return loss, nnx.state(model, nnx.Not(nnx.Param))
+        (loss, new_rest), grads = jax.value_and_grad(loss_fn, has_aux=True)(params)
+        updates, opt_state = tx.update(grads, opt_state, params)
+        return optax.apply_updates(params, updates), new_rest, opt_state, loss
+
+    steps = int(section.steps)
+    batches = _balanced_batches(labels, ds.train_indices, int(section.batch_size), int(cfg.seed))
+    bar = _bar(steps, f"training evaluator {name}", progress)
+    start = time.perf_counter()
+    key = jax.random.key(int(cfg.seed))
+    loss = float("nan")
+    for i in range(steps):
+        idx = next(batches)
+        params, rest, opt_state, loss = step(params, rest, opt_state, motion[idx], lengths[idx], labels[idx],
+                                             jax.random.fold_in(key, i))
+        if bar is not None:
+            bar.update(1)
+            if i % 20 == 0:
+                bar.set_postfix_str(f"loss {float(loss):.3f}", refresh=False)
+    if bar is not None:
+        bar.close()
+    evaluator = Evaluator(name, eval_graphdef, params, rest, {})
+    val_acc = accuracy_on(evaluator, ds, ds.val_indices)
+    train_acc = accuracy_on(evaluator, ds, ds.train_indices)
+    evaluator.meta = {
+        "name": name, "network": net, "target": target, "classes": classes,
+        "labels": list(ds.actions if target == "action" else ds.styles),
+        "dataset_key": ds.key, "train_files": ds.train_files, "val_files": ds.val_files,
+        "train_accuracy": train_acc, "val_accuracy": val_acc, "final_loss": float(loss),
+        "steps": steps, "seconds": round(time.perf_counter() - start, 1),
+        "stgcn_width": stgcn_width(cfg) if net == "stgcn" else None,
+        "config": json.loads(cfg.to_json_best_effort()),
+    }
+    logging.info("evaluator %s: validation accuracy %.3f (train %.3f), %d steps in %.0f s", name, val_acc,
+                 train_acc, steps, evaluator.meta["seconds"])
+    return evaluator
+
+
+def accuracy_on(evaluator: Evaluator, ds: MotionDataset, indices: np.ndarray, seed: int = 0) -> float:
+    """Top-1 accuracy of an evaluator on windows `indices` of `ds` against their labels."""
+    if len(indices) == 0:
+        return float("nan")
+    labels, _ = _labels(ds, evaluator.target)
+    motion = ds.normalize(ds.windows[indices])
+    _, logits = evaluator.predict(motion, ds.lengths[indices], jax.random.key(seed))
+    return float((logits.argmax(-1) == labels[indices]).mean())
+
+
+def _bar(total: int, desc: str, enabled: bool):
+    import sys
+    if not enabled or not sys.stderr.isatty():
+        return None
+    from tqdm import tqdm
+    return tqdm(total=total, desc=desc, unit="step", dynamic_ncols=True)
+
+
+# ----------------------------------------------------------------------------
+# Storage
+
+
+def save(evaluator: Evaluator, directory: pathlib.Path) -> None:
+    """Writes <directory>/<name>/checkpoint and meta.json (the meta last: it marks a complete entry)."""
+    target = directory / evaluator.name
+    if target.exists():
+        shutil.rmtree(target)
+    target.mkdir(parents=True)
+    with ocp.StandardCheckpointer() as ckptr:
+        ckptr.save((target / "checkpoint").absolute(), {"params": evaluator.params, "rest": evaluator.rest})
+        ckptr.wait_until_finished()
+    (target / "meta.json").write_text(json.dumps(evaluator.meta, indent=1) + "\n")
+
+
+def load(name: str, directory: pathlib.Path, cfg) -> Evaluator | None:
+    """The evaluator stored in <directory>/<name>, or None when there is none."""
+    target = directory / name
+    meta_path = target / "meta.json"
+    if not meta_path.is_file():
+        return None
+    meta = json.loads(meta_path.read_text())
+    model = _make(name, int(meta["classes"]), cfg)
+    if KINDS[name][0] == "stgcn":
+        model = nnx.view(model, use_running_average=True)
+    graphdef, params, rest = nnx.split(model, nnx.Param, ...)
+    abstract = jax.tree.map(lambda x: jax.ShapeDtypeStruct(x.shape, x.dtype), {"params": params, "rest": rest})
+    try:
+        with ocp.StandardCheckpointer() as ckptr:
+            restored = ckptr.restore((target / "checkpoint").absolute(), abstract)
+    except Exception as e:  # a damaged or foreign checkpoint
+        raise RunError(f"{target}: the evaluator checkpoint cannot be read ({type(e).__name__}); "
+                       "delete the folder to retrain it") from None
+    return Evaluator(name, graphdef, restored["params"], restored["rest"], meta)
+
+
+def check_split(evaluator: Evaluator, ds: MotionDataset, where: pathlib.Path) -> None:
+    """RunError unless the evaluator was trained on the run's dataset and split."""
+    meta = evaluator.meta
+    if meta.get("dataset_key") != ds.key or meta.get("train_files") != ds.train_files \
+            or meta.get("val_files") != ds.val_files:
+        raise RunError(
+            f"{where / evaluator.name}: these evaluators were trained on another dataset or split "
+            f"(dataset key {meta.get('dataset_key')}, {len(meta.get('train_files', []))} training files) "
+            f"than the checkpoint (key {ds.key}, {len(ds.train_files)} training files). Pass another "
+            "--evaluators folder, or delete this one to retrain on the checkpoint's split.")
+
+
+def get_evaluators(ds: MotionDataset, cfg, directory: pathlib.Path, progress: bool = True,
+                   names=tuple(KINDS)) -> dict[str, Evaluator]:
+    """Every evaluator for the run's split: loaded from `directory` or trained and saved there."""
+    out = {}
+    for name in names:
+        ev = load(name, directory, cfg)
+        if ev is not None:
+            check_split(ev, ds, directory)
+            logging.info("evaluator %s: cached in %s (validation accuracy %.3f)", name, directory / name,
+                         ev.meta["val_accuracy"])
+        else:
+            ev = train_evaluator(name, ds, cfg, progress)
+            save(ev, directory)
+        out[name] = ev
+    return out
+
+
+def default_directory(cache_root: pathlib.Path, ds: MotionDataset, cfg) -> pathlib.Path:
+    """<cache>/evaluators/<dataset>-<dataset key>-<hash of the evaluator settings>."""
+    from jaxstyle.data import cache
+    settings = {"gru": cfg.gru.to_dict(), "stgcn": {**cfg.stgcn.to_dict(), "width": stgcn_width(cfg)},
+                "seed": int(cfg.seed)}
+    return cache_root / "evaluators" / f"{ds.spec.dataset}-{ds.key}-{cache.key_of(settings)[:8]}"

@@ -1,0 +1,201 @@
+"""The evaluation protocol: 20 replications of generation (Table 1) and style transfer (Table 2).
+
+Generation (Table 1 layout), per replication r (seed r):
+  GT1 and GT2 are two independent shuffles of the training windows. For every
+  GT1 window the generator makes one motion of the same action and length,
+  stylized with a real training window of the same style as reference. The
+  GRU classifier's 30-d features give FID (against GT1), Diversity and
+  Multimodality; its predictions give Accuracy against the conditioning
+  action. The real row scores GT1 itself, with FID = FID(GT1, GT2).
+
+Style transfer (Table 2 layout), per replication r:
+  up to ``transfer_contents`` validation windows as content, each with a
+  validation reference of every style present (from another clip where one
+  exists). CRA = ST-GCN action accuracy against the content's action; SRA =
+  ST-GCN style accuracy against the reference's style; FMD = FID of the
+  action ST-GCN's features of the results against the real validation
+  windows. The real row scores the content windows themselves; the
+  "no transfer" row returns the content unchanged (its SRA is what a
+  stylizer that ignores the reference gets).
+
+On the synthetic data, ground truth: the same content rendered in the target
+style is known, so the mean per-joint position error of a transfer to it is
+reported next to the error of doing nothing.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any, Callable
+
+import jax
+import numpy as np
+
+from jaxstyle.data import MotionDataset
+from jaxstyle.evaluation import metrics
+from jaxstyle.evaluation.evaluators import Evaluator
+from jaxstyle.inference import Run
+
+CHUNK = 256
+
+
+def chunked(fn: Callable[..., np.ndarray], *arrays: np.ndarray, key: jax.Array | None = None,
+            size: int = CHUNK) -> np.ndarray:
+    """fn over fixed-size chunks of the leading axis (the last one padded), so it compiles once.
+
+    With `key`, fn also gets a key of its own per chunk: fold_in(key, chunk number).
+    """
+    n = arrays[0].shape[0]
+    out = []
+    for number, start in enumerate(range(0, n, size)):
+        parts = [a[start:start + size] for a in arrays]
+        count = parts[0].shape[0]
+        if count < size:
+            parts = [np.concatenate([p, np.repeat(p[-1:], size - count, axis=0)]) for p in parts]
+        if key is not None:
+            parts.append(jax.random.fold_in(key, number))
+        out.append(np.asarray(fn(*parts))[:count])
+    return np.concatenate(out)
+
+
+@dataclasses.dataclass
+class Context:
+    run: Run
+    ds: MotionDataset
+    evaluators: dict[str, Evaluator]
+    cfg: Any
+
+    def motion(self, indices: np.ndarray) -> np.ndarray:
+        return self.ds.normalize(self.ds.windows[indices])
+
+    def predict(self, name: str, motion: np.ndarray, lengths: np.ndarray, key: jax.Array):
+        return self.evaluators[name].predict(motion, lengths, key)
+
+
+def _by_label(labels: np.ndarray, indices: np.ndarray) -> dict[int, np.ndarray]:
+    return {int(c): indices[labels[indices] == c] for c in np.unique(labels[indices])}
+
+
+def _stylize(ctx: Context, content_idx: np.ndarray, ref_idx: np.ndarray) -> np.ndarray:
+    run, ds = ctx.run, ctx.ds
+    code = chunked(run.style_code, ctx.motion(ref_idx), ds.mask[ref_idx])
+    return chunked(run.inject, ctx.motion(content_idx), code, ds.mask[content_idx])
+
+
+def generation_replication(ctx: Context, r: int) -> dict[str, dict[str, float]]:
+    """One replication of Table 1: {'model': {...}, 'real': {...}}."""
+    run, ds, cfg = ctx.run, ctx.ds, ctx.cfg
+    rng = np.random.default_rng(r)
+    key = jax.random.key(r)
+    train = ds.train_indices
+    gt1, gt2 = rng.permutation(train), rng.permutation(train)
+    actions, styles, lengths, mask = ds.action[gt1], ds.style[gt1], ds.lengths[gt1], ds.mask[gt1]
+    motion = chunked(lambda a, m, k: run.generate(a, k, m), actions, mask, key=jax.random.fold_in(key, 0))
+    if run.has("stylizer"):
+        by_style = _by_label(ds.style, train)
+        refs = np.asarray([rng.choice(by_style[int(s)]) for s in styles])
+        code = chunked(run.style_code, ctx.motion(refs), ds.mask[refs])
+        motion = chunked(run.inject, motion, code, mask)
+    gru_key = jax.random.fold_in(key, 1)
+    f_gen, lg_gen = ctx.predict("gru_action", motion, lengths, gru_key)
+    f1, lg1 = ctx.predict("gru_action", ctx.motion(gt1), lengths, gru_key)
+    f2, _ = ctx.predict("gru_action", ctx.motion(gt2), ds.lengths[gt2], gru_key)
+    model = {
+        "fid": metrics.fid(f1, f_gen),
+        "accuracy": metrics.accuracy(lg_gen, actions),
+        "diversity": metrics.diversity(f_gen, rng, cfg.diversity_pairs),
+        "multimodality": metrics.multimodality(f_gen, actions, rng, cfg.multimodality_pairs),
+    }
+    real = {
+        "fid": metrics.fid(f1, f2),
+        "accuracy": metrics.accuracy(lg1, actions),
+        "diversity": metrics.diversity(f1, rng, cfg.diversity_pairs),
+        "multimodality": metrics.multimodality(f1, actions, rng, cfg.multimodality_pairs),
+    }
+    if run.has("stylizer"):
+        _, lg_style = ctx.predict("stgcn_style", motion, lengths, key)
+        _, lg_real = ctx.predict("stgcn_style", ctx.motion(gt1), lengths, key)
+        model["sra"] = metrics.accuracy(lg_style, styles)
+        real["sra"] = metrics.accuracy(lg_real, styles)
+    return {"model": model, "real": real}
+
+
+def transfer_pairs(ds: MotionDataset, rng: np.random.Generator, max_contents: int):
+    """(content windows, reference windows, target styles) of one replication, over the validation split."""
+    val = ds.val_indices
+    contents = rng.choice(val, size=min(max_contents, len(val)), replace=False)
+    by_style = _by_label(ds.style, val)
+    content_idx, ref_idx, target = [], [], []
+    for c in contents:
+        for s, pool in by_style.items():
+            other = pool[ds.window_clip[pool] != ds.window_clip[c]]
+            content_idx.append(c)
+            ref_idx.append(rng.choice(other if len(other) else pool))
+            target.append(s)
+    return np.asarray(content_idx), np.asarray(ref_idx), np.asarray(target)
+
+
+def transfer_replication(ctx: Context, r: int) -> tuple[dict[str, dict[str, float]], dict[str, np.ndarray]]:
+    """One replication of Table 2, and the predictions (for the confusion matrices)."""
+    ds = ctx.ds
+    rng = np.random.default_rng(1000 + r)
+    key = jax.random.key(1000 + r)
+    content, ref, target = transfer_pairs(ds, rng, int(ctx.cfg.transfer_contents))
+    out = _stylize(ctx, content, ref)
+    lengths = ds.lengths[content]
+    f_out, lg_act = ctx.predict("stgcn_action", out, lengths, key)
+    _, lg_sty = ctx.predict("stgcn_style", out, lengths, key)
+    unique = np.unique(content)
+    f_real, lg_real_act = ctx.predict("stgcn_action", ctx.motion(unique), ds.lengths[unique], key)
+    _, lg_real_sty = ctx.predict("stgcn_style", ctx.motion(unique), ds.lengths[unique], key)
+    _, lg_id_sty = ctx.predict("stgcn_style", ctx.motion(content), lengths, key)
+    model = {"cra": metrics.accuracy(lg_act, ds.action[content]),
+             "sra": metrics.accuracy(lg_sty, target),
+             "fmd": metrics.fid(f_real, f_out)}
+    real = {"cra": metrics.accuracy(lg_real_act, ds.action[unique]),
+            "sra": metrics.accuracy(lg_real_sty, ds.style[unique]), "fmd": 0.0}
+    identity = {"cra": metrics.accuracy(lg_real_act[np.searchsorted(unique, content)], ds.action[content]),
+                "sra": metrics.accuracy(lg_id_sty, target),
+                "fmd": 0.0}
+    preds = {"cra_true": ds.action[content], "cra_pred": lg_act.argmax(-1),
+             "sra_true": target, "sra_pred": lg_sty.argmax(-1)}
+    return {"model": model, "real": real, "no_transfer": identity}, preds
+
+
+def ground_truth_replication(ctx: Context, r: int) -> dict[str, float] | None:
+    """Synthetic only: per-joint position error of transfers against the true rendering, and of doing nothing."""
+    ds = ctx.ds
+    if ds.spec.dataset != "synthetic":
+        return None
+    rng = np.random.default_rng(2000 + r)
+    val = ds.val_indices
+    contents = rng.choice(val, size=min(int(ctx.cfg.transfer_contents), len(val)), replace=False)
+    # The window of (group, style, start) for every validation window.
+    lookup = {(int(ds.clip_group[ds.window_clip[w]]), int(ds.style[w]), int(ds.window_start[w])): w for w in val}
+    by_style = _by_label(ds.style, val)
+    content_idx, ref_idx, gt_idx = [], [], []
+    for c in contents:
+        group = int(ds.clip_group[ds.window_clip[c]])
+        target = int(rng.choice([s for s in by_style if s != int(ds.style[c])]))
+        gt = lookup.get((group, target, int(ds.window_start[c])))
+        if gt is None:
+            continue
+        pool = by_style[target]
+        other = pool[ds.clip_group[ds.window_clip[pool]] != group]  # a reference of another content
+        content_idx.append(c)
+        ref_idx.append(rng.choice(other if len(other) else pool))
+        gt_idx.append(gt)
+    if not content_idx:
+        return None
+    content_idx, ref_idx, gt_idx = map(np.asarray, (content_idx, ref_idx, gt_idx))
+    out = ctx.run.denormalize(_stylize(ctx, content_idx, ref_idx))
+    gt = ds.windows[gt_idx]
+    mask = ds.mask[content_idx] & ds.mask[gt_idx]
+
+    def mpjpe(a):
+        err = np.linalg.norm(a - gt, axis=-1).mean(-1)  # [N, T]
+        return float((err * mask).sum() / mask.sum())
+
+    transfer, identity = mpjpe(out), mpjpe(ds.windows[content_idx])
+    return {"transfer_mpjpe": transfer, "no_transfer_mpjpe": identity,
+            "transfer_mpjpe_rel_height": transfer / ds.height, "no_transfer_mpjpe_rel_height": identity / ds.height}

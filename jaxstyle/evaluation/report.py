@@ -1,0 +1,209 @@
+"""Tables (terminal and markdown) and the plots of an evaluation."""
+
+from __future__ import annotations
+
+import os
+import pathlib
+from typing import Any
+
+import numpy as np
+
+# (key, column title, shown as percent)
+GENERATION_COLUMNS = (("fid", "FID (lower)", False), ("accuracy", "Accuracy %", True),
+                      ("diversity", "Diversity (->real)", False), ("multimodality", "Multimodality (->real)", False),
+                      ("sra", "SRA %", True))
+TRANSFER_COLUMNS = (("cra", "CRA %", True), ("sra", "SRA %", True), ("fmd", "FMD (lower)", False))
+GROUND_TRUTH_ROWS = (("transfer_mpjpe", "stylized vs ground truth"), ("no_transfer_mpjpe", "content unchanged vs ground truth"))
+
+
+def cell(summary: dict[str, float] | None, percent: bool) -> str:
+    if not summary or summary.get("n", 0) == 0:
+        return "-"
+    scale = 100.0 if percent else 1.0
+    return f"{summary['mean'] * scale:.2f} ± {summary['ci95'] * scale:.2f}"
+
+
+def _table(title: str, columns, rows: list[tuple[str, dict]], markdown: bool) -> str:
+    header = ["Method"] + [c[1] for c in columns]
+    body = [[name] + [cell(values.get(key), pct) for key, _, pct in columns] for name, values in rows]
+    if markdown:
+        lines = [f"**{title}**", "", "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+        lines += ["| " + " | ".join(r) + " |" for r in body]
+        return "\n".join(lines)
+    widths = [max(len(str(r[i])) for r in [header] + body) for i in range(len(header))]
+    fmt = "  ".join(f"{{:<{w}}}" for w in widths)
+    return "\n".join([title, fmt.format(*header), "  ".join("-" * w for w in widths)]
+                     + [fmt.format(*r) for r in body])
+
+
+def tables(results: dict[str, Any], markdown: bool = False) -> str:
+    """Table 1 (generation), Table 2 (style transfer) and, on synthetic data, the ground-truth error."""
+    n = results["replications"]
+    tag = " [SYNTHETIC DATA]" if results.get("synthetic") else ""
+    out = []
+    gen = results.get("generation")
+    if gen:
+        out.append(_table(f"Table 1 - action-conditioned stylized generation{tag} ({n} replications, "
+                          "mean ± 1.96·σ/√n)", GENERATION_COLUMNS,
+                          [("Real (GT1 vs GT2)", gen["real"]), ("Ours", gen["model"])], markdown))
+    else:
+        out.append("Table 1 - not available: this run has no trained generator (config.train.generator=False)")
+    tr = results.get("transfer")
+    if tr:
+        out.append(_table(f"Table 2 - style transfer on the validation split{tag} ({n} replications)",
+                          TRANSFER_COLUMNS, [("Real", tr["real"]), ("No transfer (content unchanged)",
+                                                                   tr["no_transfer"]), ("Ours", tr["model"])],
+                          markdown))
+    gt = results.get("ground_truth")
+    if gt:
+        h = results.get("height", float("nan"))
+        lines = [f"Ground-truth style transfer error [SYNTHETIC DATA] (mean per-joint position error, "
+                 f"file units; skeleton height {h:.2f})"]
+        if markdown:
+            lines = ["**" + lines[0] + "**", "", "| | error | % of height |", "|---|---|---|"]
+            for key, name in GROUND_TRUTH_ROWS:
+                lines.append(f"| {name} | {cell(gt[key], False)} | {cell(gt[key + '_rel_height'], True)} |")
+        else:
+            for key, name in GROUND_TRUTH_ROWS:
+                lines.append(f"  {name:36s} {cell(gt[key], False):>16s}   ({cell(gt[key + '_rel_height'], True)} % of height)")
+        out.append("\n".join(lines))
+    return "\n\n".join(out)
+
+
+def comparison_tables(base_name: str, base: dict, others: list[tuple[str, dict]], markdown: bool = False) -> str:
+    """Paper Tables 3-4 (Welch's t, df, p, Cohen's d, Bonferroni) and Table 5 (CRA/SRA per checkpoint)."""
+    from jaxstyle.evaluation.statistics import welch
+    m = len(others)
+    lines = []
+    header = ["metric", "vs", "ours", "theirs", "t", "df", "p (unrounded)", "Cohen's d", f"p < {0.05 / m:.4g}"]
+    rows = []
+    for section, columns in (("generation", GENERATION_COLUMNS), ("transfer", TRANSFER_COLUMNS)):
+        for key, title, pct in columns:
+            a = ((base.get(section) or {}).get("model") or {}).get(key)
+            if not a:
+                continue
+            for name, other in others:
+                b = ((other.get(section) or {}).get("model") or {}).get(key)
+                if not b:
+                    continue
+                w = welch(a["values"], b["values"], comparisons=m)
+                rows.append([title, name, cell(a, pct), cell(b, pct), f"{w['t']:.3f}", f"{w['df']:.1f}",
+                             repr(w["p"]), f"{w['cohens_d']:.3f}", "yes" if w["significant"] else "no"])
+    title = (f"Tables 3-4 - {base_name} against {m} other checkpoint(s): two-sided Welch's t-test, "
+             f"Bonferroni threshold 0.05/{m}")
+    if markdown:
+        lines += [f"**{title}**", "", "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+        lines += ["| " + " | ".join(r) + " |" for r in rows]
+    else:
+        widths = [max(len(r[i]) for r in [header] + rows) for i in range(len(header))]
+        fmt = "  ".join(f"{{:<{w}}}" for w in widths)
+        lines += [title, fmt.format(*header), "  ".join("-" * w for w in widths)] + [fmt.format(*r) for r in rows]
+    t5 = [(name, (res.get("transfer") or {}).get("model") or {}) for name, res in [(base_name, base)] + others]
+    real = (base.get("transfer") or {}).get("real")
+    if real:
+        t5 = [("Real", real)] + t5
+    lines.append("")
+    lines.append(_table("Table 5 layout - CRA and SRA per checkpoint", TRANSFER_COLUMNS[:2], t5, markdown))
+    return "\n".join(lines)
+
+
+# ----------------------------------------------------------------------------
+# Plots
+
+
+def _save(fig, path: pathlib.Path) -> None:
+    import matplotlib.pyplot as plt
+    tmp = str(path) + ".partial.png"
+    fig.tight_layout()
+    fig.savefig(tmp, dpi=90)
+    plt.close(fig)
+    os.replace(tmp, path)
+
+
+def plot_replications(results: dict[str, Any], path: pathlib.Path) -> None:
+    """Per-replication values of every metric, model beside real."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    panels = []
+    for section, columns in (("generation", GENERATION_COLUMNS), ("transfer", TRANSFER_COLUMNS)):
+        block = results.get(section)
+        if not block:
+            continue
+        for key, title, _ in columns:
+            if key in block["model"]:
+                panels.append((f"{section}: {title}", {k: v[key] for k, v in block.items() if key in v}))
+    if not panels:
+        return
+    cols = min(4, len(panels))
+    rows = (len(panels) + cols - 1) // cols
+    fig, axes = plt.subplots(rows, cols, figsize=(3.2 * cols, 2.6 * rows), squeeze=False)
+    for ax, (title, series) in zip(axes.ravel(), panels):
+        for i, (name, summary) in enumerate(series.items()):
+            values = np.asarray(summary["values"])
+            ax.scatter(np.full(len(values), i) + np.linspace(-0.15, 0.15, len(values)), values, s=8)
+            ax.errorbar([i], [summary["mean"]], yerr=[summary["ci95"]], color="k", capsize=4)
+        ax.set_xticks(range(len(series)))
+        ax.set_xticklabels(list(series), fontsize=7)
+        ax.set_title(title, fontsize=8)
+    for ax in axes.ravel()[len(panels):]:
+        ax.axis("off")
+    _save(fig, path)
+
+
+def plot_confusion(matrix: np.ndarray, labels: list[str], title: str, path: pathlib.Path) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    m = np.asarray(matrix, float)
+    rows = m / np.maximum(m.sum(1, keepdims=True), 1)
+    fig, ax = plt.subplots(figsize=(0.6 * len(labels) + 2, 0.6 * len(labels) + 1.5))
+    ax.imshow(rows, vmin=0, vmax=1, cmap="Blues")
+    ax.set_xticks(range(len(labels)))
+    ax.set_xticklabels(labels, rotation=45, ha="right", fontsize=7)
+    ax.set_yticks(range(len(labels)))
+    ax.set_yticklabels(labels, fontsize=7)
+    ax.set_xlabel("predicted")
+    ax.set_ylabel("target")
+    for i in range(len(labels)):
+        for j in range(len(labels)):
+            if m[i, j]:
+                ax.text(j, i, f"{rows[i, j]:.2f}", ha="center", va="center", fontsize=6,
+                        color="white" if rows[i, j] > 0.5 else "black")
+    ax.set_title(title, fontsize=9)
+    _save(fig, path)
+
+
+def markdown_report(results: dict[str, Any], images: dict[str, str]) -> str:
+    """The report.md text."""
+    ev = results["evaluators"]
+    lines = [f"# Evaluation of {results['checkpoint']} (step {results['step']})", ""]
+    if results.get("synthetic"):
+        lines += ["**SYNTHETIC DATA**: this run was trained and evaluated on the embedded procedural dataset, "
+                  "not on motion capture.", ""]
+    lines += [f"Dataset `{results['dataset']}` (cache key `{results['dataset_key']}`), "
+              f"{results['train_windows']} training and {results['val_windows']} validation windows; "
+              f"{results['replications']} replications (seeds 0..{results['replications'] - 1}).", "",
+              "Evaluators (trained by this project on the training split; accuracy on the validation split):", ""]
+    for name, e in ev.items():
+        lines.append(f"- `{name}`: validation accuracy {100 * e['val_accuracy']:.1f} % "
+                     f"(training {100 * e['train_accuracy']:.1f} %), {e['dir']}")
+    lines += ["", tables(results, markdown=True), "",
+              "The ± is 1.96·σ/√n with σ the standard deviation over replications (Action2Motion). "
+              "ACTOR's tables print 1.96·variance instead; both are in metrics.json "
+              "(`ci95`, `actor_1.96var`).", ""]
+    for key, caption in (("replications", "Per-replication values"), ("confusion_cra", "CRA confusion matrix"),
+                         ("confusion_sra", "SRA confusion matrix"), ("examples", "Stylized motions")):
+        if key in images:
+            lines += [f"## {caption}", "", f"![{caption}]({images[key]})", ""]
+    lines += ["## Protocol", "",
+              "Generation: per replication, GT1 and GT2 are two shuffles of the training windows; one motion is "
+              "generated per GT1 window (same action and length) and stylized with a random training window "
+              "of the same style. FID, Diversity (200 pairs) and Multimodality (20 pairs per action) use the "
+              "GRU classifier's 30-d features; Accuracy its predictions; the real row's FID is FID(GT1, GT2).",
+              "",
+              "Style transfer: per replication, up to "
+              f"{results['transfer_contents']} validation windows as content, each with a validation "
+              "reference of every style; CRA and SRA from the ST-GCN classifiers; FMD is the FID of the action "
+              "ST-GCN's features against the real validation windows.", ""]
+    return "\n".join(lines)

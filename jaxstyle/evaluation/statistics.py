@@ -1,0 +1,49 @@
+"""Summaries over replications and the comparison of two checkpoints (paper Tables 3-4).
+
+* mean and 1.96 sigma / sqrt(n), sigma the population standard deviation over
+  the n replications (Action2Motion's formula); ACTOR's tables print 1.96 x
+  variance instead, reported beside it and flagged as such;
+* Welch's t-test (two-sided), its Welch-Satterthwaite degrees of freedom, the
+  unrounded p-value, Cohen's d with the pooled standard deviation, and
+  significance under a Bonferroni-corrected threshold alpha / m.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import scipy.stats
+
+
+def summarize(values) -> dict[str, float]:
+    """{'mean', 'ci95', 'std', 'n', 'actor_1.96var'} of per-replication values."""
+    v = np.asarray(values, np.float64)
+    v = v[np.isfinite(v)]
+    if v.size == 0:
+        return {"mean": float("nan"), "ci95": float("nan"), "std": float("nan"), "n": 0,
+                "actor_1.96var": float("nan")}
+    std = float(v.std())
+    return {"mean": float(v.mean()), "ci95": 1.96 * std / math.sqrt(v.size), "std": std, "n": int(v.size),
+            "actor_1.96var": 1.96 * float(v.var())}
+
+
+def welch(a, b, comparisons: int = 1, alpha: float = 0.05) -> dict[str, float]:
+    """Welch's two-sided t-test of samples a and b, Cohen's d, Bonferroni significance at alpha/comparisons."""
+    a = np.asarray(a, np.float64)
+    b = np.asarray(b, np.float64)
+    va, vb = a.var(ddof=1), b.var(ddof=1)
+    na, nb = len(a), len(b)
+    se2 = va / na + vb / nb
+    if se2 == 0:
+        t = 0.0 if a.mean() == b.mean() else math.copysign(math.inf, a.mean() - b.mean())
+        df = float(na + nb - 2)
+        p = 1.0 if t == 0 else 0.0
+    else:
+        t = float((a.mean() - b.mean()) / math.sqrt(se2))
+        df = float(se2 ** 2 / ((va / na) ** 2 / (na - 1) + (vb / nb) ** 2 / (nb - 1)))
+        p = float(2.0 * scipy.stats.t.sf(abs(t), df))
+    pooled = math.sqrt((va + vb) / 2.0)
+    d = float((a.mean() - b.mean()) / pooled) if pooled > 0 else (0.0 if a.mean() == b.mean() else math.inf)
+    threshold = alpha / max(comparisons, 1)
+    return {"t": t, "df": df, "p": p, "cohens_d": d, "alpha": threshold, "significant": bool(p < threshold)}

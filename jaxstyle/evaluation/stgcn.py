@@ -1,0 +1,90 @@
+"""The ST-GCN classifier (Yan et al. 2018) used for CRA (by action) and SRA (by style).
+
+Input: standardised positions [B, T, 21, 3]. A batch norm over the 63 input
+channels, ten ST-GCN blocks with 64, 64, 64, 64, 128 (stride 2), 128, 128,
+256 (stride 2), 256, 256 channels (times ``width``), temporal kernel 9,
+spatial partitioning and learnable edge-importance weights, then global
+average pooling (the 256-d features) and a linear layer to the classes.
+``width`` < 1 gives the smaller networks this project trains on a CPU.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from flax import nnx
+
+from jaxstyle.evaluation.graph import spatial_partition
+
+BLOCKS = ((64, 1), (64, 1), (64, 1), (64, 1), (128, 2), (128, 1), (128, 1), (256, 2), (256, 1), (256, 1))
+
+
+def _dropout(x: jax.Array, rate: float, key: jax.Array | None) -> jax.Array:
+    if key is None or rate == 0.0:
+        return x
+    keep = jax.random.bernoulli(key, 1.0 - rate, x.shape)
+    return jnp.where(keep, x / (1.0 - rate), 0.0)
+
+
+class STGCNBlock(nnx.Module):
+    """Graph convolution over the K partitions, BN, ReLU, temporal conv, BN, dropout, residual, ReLU."""
+
+    def __init__(self, c_in: int, c_out: int, stride: int, kernel: int, parts: int, joints: int,
+                 residual: bool, dropout: float, *, rngs: nnx.Rngs):
+        self.parts, self.c_out, self.dropout = parts, c_out, dropout
+        self.gcn = nnx.Linear(c_in, parts * c_out, rngs=rngs)
+        self.importance = nnx.Param(jnp.ones((parts, joints, joints)))
+        self.bn1 = nnx.BatchNorm(c_out, momentum=0.9, rngs=rngs)
+        self.tcn = nnx.Conv(c_out, c_out, kernel_size=(kernel, 1), strides=(stride, 1), padding="SAME", rngs=rngs)
+        self.bn2 = nnx.BatchNorm(c_out, momentum=0.9, rngs=rngs)
+        if not residual:
+            self.res_conv, self.res_bn, self.identity = None, None, False
+        elif c_in == c_out and stride == 1:
+            self.res_conv, self.res_bn, self.identity = None, None, True
+        else:
+            self.res_conv = nnx.Conv(c_in, c_out, kernel_size=(1, 1), strides=(stride, 1), rngs=rngs)
+            self.res_bn = nnx.BatchNorm(c_out, momentum=0.9, rngs=rngs)
+            self.identity = False
+
+    def __call__(self, x: jax.Array, adjacency: jax.Array, key: jax.Array | None) -> jax.Array:
+        b, t, v, _ = x.shape
+        h = self.gcn(x).reshape(b, t, v, self.parts, self.c_out)
+        h = jnp.einsum("btvkc,kvw->btwc", h, adjacency * self.importance[...])
+        h = jax.nn.relu(self.bn1(h))
+        h = _dropout(self.bn2(self.tcn(h)), self.dropout, key)
+        if self.res_conv is not None:
+            h = h + self.res_bn(self.res_conv(x))
+        elif self.identity:
+            h = h + x
+        return jax.nn.relu(h)
+
+
+class STGCN(nnx.Module):
+    """Motion [B, T, J, 3] -> (pooled features [B, C], logits [B, classes])."""
+
+    def __init__(self, classes: int, joints: int = 21, width: float = 1.0, kernel: int = 9,
+                 dropout: float = 0.5, *, rngs: nnx.Rngs):
+        self.adjacency = nnx.Variable(jnp.asarray(spatial_partition(n=joints)))
+        self.data_bn = nnx.BatchNorm(joints * 3, momentum=0.9, rngs=rngs)
+        channels = [max(4, int(round(c * width))) for c, _ in BLOCKS]
+        blocks, c_in = [], 3
+        for i, ((_, stride), c_out) in enumerate(zip(BLOCKS, channels)):
+            blocks.append(STGCNBlock(c_in, c_out, stride, kernel, 3, joints, residual=i > 0,
+                                     dropout=dropout, rngs=rngs))
+            c_in = c_out
+        self.blocks = nnx.List(blocks)
+        self.head = nnx.Linear(c_in, classes, rngs=rngs)
+
+    def __call__(self, x: jax.Array, key: jax.Array | None = None) -> tuple[jax.Array, jax.Array]:
+        b, t, v, c = x.shape
+        h = self.data_bn(x.reshape(b, t, v * c)).reshape(b, t, v, c)
+        keys = [None] * len(self.blocks) if key is None else list(jax.random.split(key, len(self.blocks)))
+        for block, k in zip(self.blocks, keys):
+            h = block(h, self.adjacency[...], k)
+        features = jnp.mean(h, axis=(1, 2))
+        return features, self.head(features)
+
+
+def param_count(model: nnx.Module) -> int:
+    return int(sum(np.prod(x.shape) for x in jax.tree.leaves(nnx.state(model, nnx.Param))))

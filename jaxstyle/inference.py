@@ -1,0 +1,221 @@
+"""A trained run, loaded from its directory alone: networks, standardisation, labels, jitted calls.
+
+``load_run(DIR)`` reads config.json and dataset.json, restores the latest
+checkpoint (read-only) and returns a ``Run`` whose methods take and return
+NumPy arrays:
+
+* ``stylize(content, content_mask, style, style_mask)``: standardised windows -> stylized windows;
+* ``generate(actions, key, mask=None)``: motions of the given actions (z ~ N(0, I));
+* ``style_code`` / ``inject``: the two halves of ``stylize``, so one reference can serve many windows.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import pathlib
+from typing import Any
+
+import jax
+import ml_collections
+import numpy as np
+from flax import nnx
+
+from jaxstyle.data import dataset as dataset_lib
+from jaxstyle.models import ModelConfig
+from jaxstyle.training import run_files, state
+from jaxstyle.training.checkpoint import Checkpoints
+from jaxstyle.training.steps import make_optimizer
+from jaxstyle.training.run_files import RunError
+
+
+@dataclasses.dataclass
+class Run:
+    """The networks and metadata of one trained run."""
+
+    workdir: pathlib.Path
+    config: ml_collections.ConfigDict
+    info: dict[str, Any]
+    step: int
+    graphdefs: dict[str, nnx.GraphDef]
+    params: dict[str, nnx.State]
+
+    @property
+    def styles(self) -> list[str]:
+        return list(self.info["styles"])
+
+    @property
+    def actions(self) -> list[str]:
+        return list(self.info["actions"])
+
+    @property
+    def fps(self) -> float:
+        return float(self.info["fps"])
+
+    @property
+    def window(self) -> int:
+        return int(self.info["window"])
+
+    @property
+    def mean(self) -> np.ndarray:
+        return np.asarray(self.info["mean"], np.float32)
+
+    @property
+    def std(self) -> np.ndarray:
+        return np.asarray(self.info["std"], np.float32)
+
+    @property
+    def representation(self) -> str:
+        return self.info["spec"].get("representation", "local")
+
+    @property
+    def synthetic(self) -> bool:
+        return bool(self.info.get("synthetic"))
+
+    def has(self, branch: str) -> bool:
+        return branch in self.params
+
+    def require(self, branch: str) -> None:
+        if branch not in self.params:
+            raise RunError(f"{self.workdir}: this run has no trained {branch} "
+                           f"(config.train.{branch} was False); retrain with it switched on")
+
+    def normalize(self, positions: np.ndarray) -> np.ndarray:
+        """Model inputs from canonical positions [..., J, 3]."""
+        return dataset_lib.normalize(positions, self.mean, self.std, self.representation)
+
+    def denormalize(self, values: np.ndarray) -> np.ndarray:
+        """Canonical positions [..., J, 3] from model values."""
+        return dataset_lib.denormalize(values, self.mean, self.std, self.representation)
+
+    # -- jitted calls (compiled once per shape) --------------------------------
+
+    def style_code(self, style: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
+        """Per-joint style codes [B, J, D] of standardised reference windows [B, T, J, 3]."""
+        self.require("stylizer")
+        return np.asarray(_style_code_fn(self.graphdefs["stylizer"])(self.params["stylizer"], style,
+                                                                     _mask(mask, style)))
+
+    def inject(self, content: np.ndarray, code: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
+        """Stylized windows [B, T, J, 3] from standardised content windows and style codes [B, J, D]."""
+        self.require("stylizer")
+        return np.asarray(_inject_fn(self.graphdefs["stylizer"])(self.params["stylizer"], content, code,
+                                                                 _mask(mask, content)))
+
+    def stylize(self, content: np.ndarray, content_mask: np.ndarray | None, style: np.ndarray,
+                style_mask: np.ndarray | None) -> np.ndarray:
+        """Content windows [B, T, J, 3] in the style of reference windows [B, T', J, 3] (standardised)."""
+        return self.inject(content, self.style_code(style, style_mask), content_mask)
+
+    def generate(self, actions: np.ndarray, key: jax.Array, mask: np.ndarray | None = None) -> np.ndarray:
+        """Standardised motions [B, T, J, 3] of actions [B]."""
+        self.require("generator")
+        actions = np.asarray(actions, np.int32)
+        mask = np.ones((len(actions), self.window), bool) if mask is None else mask
+        return np.asarray(_generate_fn(self.graphdefs["generator"])(self.params["generator"], actions, key, mask))
+
+    def features(self, motion: np.ndarray, mask: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Pooled style and content features [B, D] (as the contrastive losses see them, before the heads)."""
+        self.require("stylizer")
+        sf, cf = _features_fn(self.graphdefs["stylizer"])(self.params["stylizer"], motion, _mask(mask, motion))
+        return np.asarray(sf), np.asarray(cf)
+
+
+def _mask(mask, x):
+    return np.ones(x.shape[:2], bool) if mask is None else np.asarray(mask, bool)
+
+
+@functools.lru_cache(maxsize=8)
+def _style_code_fn(graphdef):
+    @jax.jit
+    def fn(params, x, m):
+        model = nnx.merge(graphdef, params, copy=True)
+        return model.style_code(model.style_features(x, m), m)
+    return fn
+
+
+@functools.lru_cache(maxsize=8)
+def _inject_fn(graphdef):
+    @jax.jit
+    def fn(params, x, code, m):
+        model = nnx.merge(graphdef, params, copy=True)
+        return model.inject(model.content_features(x, m), code, m)
+    return fn
+
+
+@functools.lru_cache(maxsize=8)
+def _generate_fn(graphdef):
+    @jax.jit
+    def fn(params, actions, key, m):
+        model = nnx.merge(graphdef, params, copy=True)
+        return model.sample(actions, key, m.shape[1], m)
+    return fn
+
+
+@functools.lru_cache(maxsize=8)
+def _features_fn(graphdef):
+    @jax.jit
+    def fn(params, x, m):
+        model = nnx.merge(graphdef, params, copy=True)
+        return model.pooled(model.style_features(x, m), m), model.pooled(model.content_features(x, m), m)
+    return fn
+
+
+def load_run(workdir: str | pathlib.Path, step: int | None = None) -> Run:
+    """The run in `workdir` at its latest checkpoint (or `step`); RunError with the reason otherwise."""
+    workdir = pathlib.Path(workdir)
+    if not workdir.is_dir():
+        raise RunError(f"{workdir}: no such directory; pass the --workdir of a training run")
+    ckpt_dir = workdir / "checkpoints"
+    if not ckpt_dir.is_dir() or not any(p.name.isdigit() for p in ckpt_dir.iterdir()):
+        raise RunError(f"{workdir}: holds no checkpoint (no {ckpt_dir.name}/<step>/); train first with "
+                       f"`python train.py --config ... --workdir {workdir}`")
+    config = run_files.read_config(workdir)
+    info = run_files.read_dataset_info(workdir)
+    try:
+        model_cfg = ModelConfig.from_config(config)
+        branches = [b for b in state.BRANCHES if bool(config.train[b])]
+        tx = make_optimizer(float(config.train.learning_rate), float(config.train.grad_clip))
+    except (AttributeError, KeyError, ValueError, TypeError) as e:
+        raise RunError(f"{workdir / 'config.json'}: not a config this version can read ({e})") from None
+    graphdefs, target = {}, {"step": np.asarray(0, np.int64)}
+    for branch in branches:
+        graphdef, abstract = state.abstract(branch, model_cfg)
+        graphdefs[branch] = graphdef
+        target[branch] = {"params": abstract, "opt_state": jax.eval_shape(tx.init, abstract)}
+    ckpt = Checkpoints(workdir, read_only=True)
+    try:
+        step = ckpt.latest_step() if step is None else step
+        if step is None:
+            raise RunError(f"{workdir}: holds no finished checkpoint")
+        try:
+            restored = ckpt.restore(step, target)
+        except Exception as e:  # orbax raises several types for a tree that does not fit
+            raise RunError(f"{ckpt_dir / str(step)}: the checkpoint does not match its config.json "
+                           f"({type(e).__name__}: {str(e)[:200]})") from None
+    finally:
+        ckpt.close()
+    params = {b: restored[b]["params"] for b in branches}
+    return Run(workdir=workdir, config=config, info=info, step=int(restored["step"]),
+               graphdefs=graphdefs, params=params)
+
+
+def dataset_spec(run: Run) -> dataset_lib.DataSpec:
+    """The data spec the run was trained on (to rebuild its dataset from the cache)."""
+    spec = dict(run.info["spec"])
+    return dataset_lib.DataSpec(**spec)
+
+
+def load_dataset(run: Run, cache_dir: str | None = None, data_dir: str | None = None) -> dataset_lib.MotionDataset:
+    """The run's dataset (same files, settings and split), checked against dataset.json."""
+    spec = dataset_spec(run)
+    if data_dir:
+        spec = dataclasses.replace(spec, data_dir=str(data_dir))
+    cache_dir = cache_dir or (run.config.get("cache_dir") or None)
+    ds = dataset_lib.load(spec, cache_dir)
+    if ds.key != run.info["key"]:
+        raise RunError(
+            f"{run.workdir}: the data at {spec.data_dir or 'synthetic'} no longer matches the data this "
+            f"run was trained on (cache key {ds.key} vs {run.info['key']}); pass --data_dir with the "
+            "original files")
+    return ds
