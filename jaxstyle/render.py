@@ -96,15 +96,21 @@ def animate(motions: Sequence[np.ndarray], path: str | os.PathLike,
     frames = max(m.shape[0] for m in motions)
     fig = plt.figure(figsize=(3.2 * len(motions), 3.4))
     axes = [fig.add_subplot(1, len(motions), i + 1, projection="3d") for i in range(len(motions))]
-    limits = [_limits([m]) for m in motions]
+    # The camera follows each root over the ground with a body-sized view, so figures stay large.
+    halves = [0.75 * float(np.ptp(m[..., 1], axis=-1).max()) + 1e-6 for m in motions]
 
     def update(t):
         for i, (ax, m) in enumerate(zip(axes, motions)):
             ax.cla()
-            _draw_pose(ax, m[min(t, m.shape[0] - 1)])
-            _setup_axis(ax, *limits[i], (titles[i] if titles else "") + f"  {min(t, m.shape[0] - 1)}")
+            f = min(t, m.shape[0] - 1)
+            center = np.array([m[f, 0, 0], halves[i] + m[:, :, 1].min(), m[f, 0, 2]])
+            trail = m[max(0, f - 60):f + 1, 0]
+            ax.plot(trail[:, 0], trail[:, 2], np.full(len(trail), m[:, :, 1].min()), color="0.7", lw=1)
+            _draw_pose(ax, m[f])
+            _setup_axis(ax, center, halves[i], (titles[i] if titles else "") + f"  {f}")
         return []
 
+    fig.subplots_adjust(left=0, right=1, bottom=0, top=0.92, wspace=0)
     anim = animation.FuncAnimation(fig, update, frames=frames, interval=1000 / fps, blit=False)
     path = os.fspath(path)
     written = []

@@ -99,40 +99,73 @@ def _best_builtin(names: list[str]) -> dict[str, str]:
     return min(BUILTIN_MAPS.values(), key=lambda m: len(_missing(m, names)))
 
 
-def model_positions(motion: bvh.Motion, user_map: dict[str, str] | None = None,
-                    source: str = "the file") -> np.ndarray:
-    """World positions [F, 21, 3] of the model joints of a motion, in file units."""
+def model_points(motion: bvh.Motion, user_map: dict[str, str] | None = None,
+                 source: str = "the file") -> tuple[list[int], np.ndarray]:
+    """Where each model joint sits on a file skeleton: a file joint and a point [3] in its frame.
+
+    The point is zero for a model joint mapped onto a file joint, and a
+    fraction of the End Site offset for one mapped part of the way along an
+    End Site bone. Returns (joint indices [21], points [21, 3]).
+    """
     mapping = choose_map(list(motion.names), user_map, source)
-    grot, gpos = bvh.world_transforms(motion)
-    out = np.zeros((motion.num_frames, skeleton.NUM_JOINTS, 3))
-    end_offsets = {}
+    end_offsets: dict[int, np.ndarray] = {}
     for parent, offset in motion.end_sites:
-        end_offsets.setdefault(int(parent), offset)
+        end_offsets.setdefault(int(parent), np.asarray(offset, np.float64))
+    joints, points = [], np.zeros((skeleton.NUM_JOINTS, 3))
     for k, model_name in enumerate(skeleton.MODEL_NAMES):
         target = mapping[model_name]
         m = _END_RE.match(target)
         if m is None:
-            out[:, k] = gpos[:, motion.names.index(target)]
+            joints.append(motion.names.index(target))
             continue
         j = motion.names.index(m.group(1))
-        fraction = float(m.group(2))
         if j not in end_offsets:
             raise MappingError(f"{source}: {target!r} needs an End Site under {m.group(1)!r}, "
                                "which has none")
-        tip = gpos[:, j] + quat.mul_vec(grot[:, j], np.broadcast_to(end_offsets[j], gpos[:, j].shape))
-        out[:, k] = gpos[:, j] + fraction * (tip - gpos[:, j])
-    return out
+        joints.append(j)
+        points[k] = float(m.group(2)) * end_offsets[j]
+    return joints, points
 
 
-def map_indices(motion: bvh.Motion, user_map: dict[str, str] | None = None,
-                source: str = "the file") -> list[int | None]:
-    """For each model joint, the index of the file joint it sits on (None for End Site points)."""
-    mapping = choose_map(list(motion.names), user_map, source)
-    return [None if _END_RE.match(mapping[n]) else motion.names.index(mapping[n])
-            for n in skeleton.MODEL_NAMES]
+def model_positions(motion: bvh.Motion, user_map: dict[str, str] | None = None,
+                    source: str = "the file") -> np.ndarray:
+    """World positions [F, 21, 3] of the model joints of a motion, in file units."""
+    joints, points = model_points(motion, user_map, source)
+    return place_points(*bvh.world_transforms(motion), joints, points)
+
+
+def place_points(global_rotations: np.ndarray, global_positions: np.ndarray, joints: list[int],
+                 points: np.ndarray) -> np.ndarray:
+    """World positions [F, K, 3] of points [K, 3] fixed in the frames of `joints` (from FK output)."""
+    idx = np.asarray(joints)
+    grot, gpos = global_rotations[:, idx], global_positions[:, idx]
+    return gpos + quat.mul_vec(grot, np.broadcast_to(points, gpos.shape))
 
 
 def skeleton_height(positions: np.ndarray) -> float:
     """Standing height estimate of [F, 21, 3] model positions: head over the lowest foot point."""
     feet = positions[:, list(skeleton.FOOT_JOINTS), 1].min(axis=1)
     return float(np.median(positions[:, skeleton.HEAD, 1] - feet))
+
+
+# Chains of model joints whose summed lengths give a pose-independent body size.
+_SIZE_CHAINS = (("LeftUpLeg", "LeftLeg", "LeftFoot"), ("RightUpLeg", "RightLeg", "RightFoot"),
+                ("Hips", "Spine", "Spine1", "Neck1", "Head"))
+
+
+def bone_height(positions: np.ndarray) -> float:
+    """Body size of [F, 21, 3] model positions from bone lengths: mean leg length plus hips-to-head.
+
+    Unlike ``skeleton_height`` it does not depend on posture (a stooped "old"
+    walk has the same bone height as a proud one), so it is the measure for
+    scaling one skeleton onto another.
+    """
+    positions = np.asarray(positions, np.float64)
+
+    def chain(names):
+        idx = [skeleton.MODEL_NAMES.index(n) for n in names]
+        return np.linalg.norm(np.diff(positions[:, idx], axis=1), axis=-1).sum(axis=1)
+
+    legs = 0.5 * (chain(_SIZE_CHAINS[0]) + chain(_SIZE_CHAINS[1]))
+    return float(np.median(legs + chain(_SIZE_CHAINS[2])))
+

@@ -16,26 +16,51 @@ import numpy as np
 from jaxstyle import skeleton
 
 
+def resample_positions(frames: int, src_fps: float, dst_fps: float) -> np.ndarray:
+    """Where the frames of ``resample`` fall in the source clip: fractional source frame indices [F']."""
+    if src_fps <= 0 or dst_fps <= 0:
+        raise ValueError(f"frame rates must be positive, got {src_fps} and {dst_fps}")
+    ratio = src_fps / dst_fps
+    step = round(ratio)
+    if step >= 1 and abs(ratio - step) < 1e-3 * step:
+        return np.arange(0, frames, step, dtype=np.float64)
+    duration = (frames - 1) / src_fps
+    times = np.arange(int(np.floor(duration * dst_fps + 1e-9)) + 1) / dst_fps
+    return np.minimum(times * src_fps, frames - 1)
+
+
+def interpolate_frames(values: np.ndarray, positions: np.ndarray) -> np.ndarray:
+    """values [F, ...] sampled at fractional frame `positions` [F'] (linear in time, clamped at the ends)."""
+    frames = values.shape[0]
+    positions = np.clip(np.asarray(positions, np.float64), 0, frames - 1)
+    low = np.floor(positions).astype(int)
+    high = np.minimum(low + 1, frames - 1)
+    w = (positions - low).reshape((-1,) + (1,) * (values.ndim - 1))
+    return values[low] * (1 - w) + values[high] * w
+
+
 def resample(positions: np.ndarray, src_fps: float, dst_fps: float) -> np.ndarray:
     """Positions [F, J, 3] at `src_fps` resampled to `dst_fps`.
 
     When the ratio is a whole number (120 -> 30) every n-th frame is kept, as
     the peers do; otherwise positions are interpolated linearly in time.
     """
-    if src_fps <= 0 or dst_fps <= 0:
-        raise ValueError(f"frame rates must be positive, got {src_fps} and {dst_fps}")
-    ratio = src_fps / dst_fps
-    step = round(ratio)
-    if step >= 1 and abs(ratio - step) < 1e-3 * step:
-        return positions[::step]
-    frames = positions.shape[0]
-    duration = (frames - 1) / src_fps
-    times = np.arange(int(np.floor(duration * dst_fps + 1e-9)) + 1) / dst_fps
-    src = times * src_fps
-    low = np.clip(np.floor(src).astype(int), 0, frames - 1)
-    high = np.minimum(low + 1, frames - 1)
-    w = (src - low)[:, None, None]
-    return positions[low] * (1 - w) + positions[high] * w
+    where = resample_positions(positions.shape[0], src_fps, dst_fps)
+    if np.all(where == np.round(where)):
+        return positions[where.astype(int)]
+    return interpolate_frames(positions, where)
+
+
+def unresample(values: np.ndarray, positions: np.ndarray, frames: int) -> np.ndarray:
+    """The inverse of ``resample``: values [F', ...] known at source frames `positions` back on frames 0..frames-1."""
+    positions = np.asarray(positions, np.float64)
+    target = np.arange(frames, dtype=np.float64)
+    j = np.clip(np.searchsorted(positions, target, side="right") - 1, 0, len(positions) - 1)
+    nxt = np.minimum(j + 1, len(positions) - 1)
+    span = np.where(nxt > j, positions[nxt] - positions[j], 1.0)
+    w = np.clip((target - positions[j]) / span, 0.0, 1.0)
+    w = np.where(nxt > j, w, 0.0).reshape((-1,) + (1,) * (values.ndim - 1))
+    return values[j] * (1 - w) + values[nxt] * w
 
 
 def facing_yaw(positions: np.ndarray) -> float:

@@ -34,29 +34,7 @@ import numpy as np
 from jaxstyle.data import MotionDataset
 from jaxstyle.evaluation import metrics
 from jaxstyle.evaluation.evaluators import Evaluator
-from jaxstyle.inference import Run
-
-CHUNK = 256
-
-
-def chunked(fn: Callable[..., np.ndarray], *arrays: np.ndarray, key: jax.Array | None = None,
-            size: int = CHUNK) -> np.ndarray:
-    """fn over fixed-size chunks of the leading axis (the last one padded), so it compiles once.
-
-    With `key`, fn also gets a key of its own per chunk: fold_in(key, chunk number).
-    """
-    n = arrays[0].shape[0]
-    out = []
-    for number, start in enumerate(range(0, n, size)):
-        parts = [a[start:start + size] for a in arrays]
-        count = parts[0].shape[0]
-        if count < size:
-            parts = [np.concatenate([p, np.repeat(p[-1:], size - count, axis=0)]) for p in parts]
-        if key is not None:
-            parts.append(jax.random.fold_in(key, number))
-        out.append(np.asarray(fn(*parts))[:count])
-    return np.concatenate(out)
-
+from jaxstyle.inference import Run, chunked
 
 @dataclasses.dataclass
 class Context:

@@ -1,0 +1,272 @@
+"""A trained run applied to whole clips: style transfer and stylized generation, positions to BVH.
+
+The networks see fixed windows of canonically placed, standardised 21-joint
+positions at the run's frame rate and body size. This module does the rest
+for a clip of any length, frame rate, size and skeleton:
+
+1. map the file's skeleton onto the model joints (``retarget``), scale it to
+   the training body size (bone lengths, not posture), ground it, and
+   resample it to the run's frame rate;
+2. cut overlapping windows (hop of half a window), place each one as in
+   training, run the model, put each result back where its window was;
+3. blend the windows with a raised-cosine weight, so there is no seam where
+   one window hands over to the next;
+4. undo the scale, grounding and resampling: positions on the clip's own
+   frames, in its own units;
+5. recover joint rotations on the clip's own skeleton by inverse kinematics
+   (``kinematics.inverse_kinematics``), warm-started from its own rotations.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+
+import jax
+import numpy as np
+
+from jaxstyle import bvh, kinematics, quat, retarget, skeleton
+from jaxstyle.data import preprocess
+from jaxstyle.inference import Run, chunked
+
+# Clips shorter than this many frames at the run's frame rate are refused.
+MIN_FRAMES = 8
+
+
+class TransferError(ValueError):
+    """An input that the model cannot be applied to; the message names it and says what to do."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Clip:
+    """A BVH clip and where the model joints sit on its skeleton."""
+
+    path: str
+    motion: bvh.Motion
+    joints: list[int]          # file joint of each model joint
+    points: np.ndarray         # [21, 3] point of each model joint in its file joint's frame
+    positions: np.ndarray      # [F, 21, 3] world positions of the model joints, file units
+    size: float                # bone height (retarget.bone_height), file units
+
+    @property
+    def fps(self) -> float:
+        return self.motion.fps
+
+
+def load_clip(path: str | os.PathLike, joint_map: dict[str, str] | None = None) -> Clip:
+    """Reads a BVH file and maps it onto the model skeleton (BVHError / MappingError otherwise)."""
+    return load_clip_from_motion(bvh.read(path), os.fspath(path), joint_map)
+
+
+def load_clip_from_motion(motion: bvh.Motion, path: str, joint_map: dict[str, str] | None = None) -> Clip:
+    """A clip of a motion already in memory; `path` names it in messages."""
+    if motion.num_frames < 2:
+        raise TransferError(f"{path}: has {motion.num_frames} frame(s); a motion clip needs at least "
+                            f"{MIN_FRAMES} frames at the model's frame rate")
+    joints, points = retarget.model_points(motion, joint_map, source=path)
+    positions = retarget.place_points(*bvh.world_transforms(motion), joints, points)
+    size = retarget.bone_height(positions)
+    if not np.isfinite(size) or size <= 0:
+        raise TransferError(f"{path}: the skeleton has zero-length legs and spine; cannot scale it")
+    return Clip(path=path, motion=motion, joints=joints, points=points, positions=positions, size=size)
+
+
+def training_size(run: Run) -> float:
+    """Bone height of the skeleton the run was trained on (from its skeleton.bvh)."""
+    template = load_clip_template(run)
+    return retarget.bone_height(retarget.model_positions(template, source=str(run.workdir / "skeleton.bvh")))
+
+
+def load_clip_template(run: Run) -> bvh.Motion:
+    path = run.workdir / "skeleton.bvh"
+    if not path.is_file():
+        raise TransferError(f"{run.workdir}: no skeleton.bvh beside the checkpoints; the run directory is "
+                            "incomplete (retrain, or copy the whole directory)")
+    return bvh.read(path)
+
+
+@dataclasses.dataclass(frozen=True)
+class ModelFrame:
+    """How a clip was moved into the model's frame: p_model = (p - floor) * scale, resampled."""
+
+    floor: float
+    scale: float
+    sample_at: np.ndarray  # [F'] fractional source frames of the model frames
+    frames: int            # source frames
+
+    def to_model(self, positions: np.ndarray) -> np.ndarray:
+        shifted = (positions - np.array([0.0, self.floor, 0.0])) * self.scale
+        return preprocess.interpolate_frames(shifted, self.sample_at)
+
+    def from_model(self, positions: np.ndarray) -> np.ndarray:
+        back = preprocess.unresample(positions, self.sample_at, self.frames)
+        return back / self.scale + np.array([0.0, self.floor, 0.0])
+
+
+def sample_positions(frames: int, src_fps: float, dst_fps: float) -> np.ndarray:
+    """The source frames the model sees: ``preprocess.resample``'s, plus the last frame if it falls between,
+    so that the clip's tail is stylized rather than held."""
+    where = preprocess.resample_positions(frames, src_fps, dst_fps)
+    if where[-1] < frames - 1 - 1e-6:
+        where = np.append(where, frames - 1.0)
+    return where
+
+
+def model_frame(run: Run, clip: Clip, size: float) -> ModelFrame:
+    """The model frame of a clip for a run whose training skeleton has bone height `size`."""
+    floor = float(clip.positions[:, list(skeleton.FOOT_JOINTS), 1].min())
+    sample_at = sample_positions(clip.motion.num_frames, clip.fps, run.fps)
+    frame = ModelFrame(floor=floor, scale=size / clip.size, sample_at=sample_at, frames=clip.motion.num_frames)
+    if len(sample_at) < MIN_FRAMES:
+        seconds = clip.motion.num_frames / clip.fps
+        raise TransferError(f"{clip.path}: {clip.motion.num_frames} frames ({seconds:.2f} s) make "
+                            f"{len(sample_at)} frames at the model's {run.fps:g} fps; at least {MIN_FRAMES} "
+                            f"({MIN_FRAMES / run.fps:.2f} s) are needed")
+    return frame
+
+
+def placed_windows(positions: np.ndarray, window: int, hop: int):
+    """Overlapping windows of a model-frame clip [F, 21, 3], each placed as in training.
+
+    Returns windows [N, window, 21, 3], valid lengths [N], start frames [N] and
+    each window's Placement (to put the model's output back).
+    """
+    out, lengths, starts, placements = [], [], [], []
+    for start in preprocess.window_starts(positions.shape[0], window, hop):
+        piece, length = preprocess.cut_window(positions, start, window)
+        placement = preprocess.canonical_placement(piece[:length], floor=False)
+        out.append(placement.apply(piece))
+        lengths.append(length)
+        starts.append(start)
+        placements.append(placement)
+    return np.stack(out), np.asarray(lengths), np.asarray(starts), placements
+
+
+def blend_weights(window: int) -> np.ndarray:
+    """Raised-cosine weights [window], positive everywhere: overlapping halves sum to a constant."""
+    t = np.arange(window)
+    return np.sin(np.pi * (t + 0.5) / window) ** 2
+
+
+def blend(pieces: np.ndarray, lengths: np.ndarray, starts: np.ndarray, frames: int) -> np.ndarray:
+    """Overlapping window results [N, T, ...] merged into one clip [frames, ...] by weighted average."""
+    window = pieces.shape[1]
+    w = blend_weights(window)
+    total = np.zeros((frames,) + pieces.shape[2:])
+    weight = np.zeros(frames)
+    for piece, length, start in zip(pieces, lengths, starts):
+        sl = slice(start, start + length)
+        ww = w[:length]
+        total[sl] += piece[:length] * ww.reshape((-1,) + (1,) * (piece.ndim - 1))
+        weight[sl] += ww
+    return total / weight.reshape((-1,) + (1,) * (pieces.ndim - 2))
+
+
+def reference_code(run: Run, clip: Clip, size: float) -> np.ndarray:
+    """The style code [21, D] of a reference clip: the mean of the codes of its windows."""
+    positions = model_frame(run, clip, size).to_model(clip.positions)
+    windows, lengths, _, _ = placed_windows(positions, run.window, max(1, run.window // 2))
+    mask = preprocess.length_mask(lengths, run.window)
+    codes = chunked(run.style_code, run.normalize(windows), mask, size=16)
+    return codes.mean(axis=0)
+
+
+def stylize_positions(run: Run, positions: np.ndarray, code: np.ndarray) -> np.ndarray:
+    """A model-frame clip [F, 21, 3] of any length in the style of `code` [21, D]."""
+    frames = positions.shape[0]
+    windows, lengths, starts, placements = placed_windows(positions, run.window, max(1, run.window // 2))
+    mask = preprocess.length_mask(lengths, run.window)
+    codes = np.broadcast_to(code, (len(windows),) + code.shape)
+    out = run.denormalize(chunked(run.inject, run.normalize(windows), np.ascontiguousarray(codes), mask,
+                                  size=16))
+    out = np.stack([p.undo(o) for p, o in zip(placements, out.astype(np.float64))])
+    return blend(out, lengths, starts, frames)
+
+
+def stylize(run: Run, content: Clip, style: Clip) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """The content clip in the reference's style: model-joint positions [F, 21, 3] on the content's frames.
+
+    Also returns the model-frame views (content, reference, result at the
+    run's frame rate, in the content's units) for rendering.
+    """
+    run.require("stylizer")
+    size = training_size(run)
+    frame = model_frame(run, content, size)
+    code = reference_code(run, style, size)
+    model_content = frame.to_model(content.positions)
+    model_result = stylize_positions(run, model_content, code)
+    result = frame.from_model(model_result)
+    views = {"content": model_content / frame.scale, "result": model_result / frame.scale,
+             "reference": model_frame(run, style, size).to_model(style.positions) / frame.scale}
+    return result, views
+
+
+def generate(run: Run, action: str, style: Clip | None, n: int, seed: int,
+             size: float | None = None) -> np.ndarray:
+    """N motions [n, T, 21, 3] of an action, in the reference's style when one is given.
+
+    Positions are in the model frame scaled to the reference's units (or the
+    training units without a reference), at the run's frame rate.
+    """
+    run.require("generator")
+    if action not in run.actions:
+        raise TransferError(f"unknown action {action!r}; this run knows: {', '.join(run.actions)}")
+    size = training_size(run) if size is None else size
+    actions = np.full((n,), run.actions.index(action), np.int32)
+    key = jax.random.fold_in(jax.random.key(seed), 0)
+    motion = chunked(run.generate, actions, key=key, size=16)
+    mask = np.ones(motion.shape[:2], bool)
+    scale = 1.0
+    if style is not None:
+        run.require("stylizer")
+        code = reference_code(run, style, size)
+        codes = np.ascontiguousarray(np.broadcast_to(code, (n,) + code.shape))
+        motion = chunked(run.inject, motion, codes, mask, size=16)
+        scale = size / style.size
+    return run.denormalize(motion).astype(np.float64) / scale
+
+
+@dataclasses.dataclass(frozen=True)
+class BVHResult:
+    """A motion on a file skeleton, and how far its FK lands from the target positions."""
+
+    motion: bvh.Motion
+    mean_error: float  # mean distance over frames and model joints, relative to the skeleton's height
+    max_error: float
+
+
+def to_bvh(template: bvh.Motion, joints: list[int], points: np.ndarray, targets: np.ndarray,
+           fps: float, init_rotations: np.ndarray | None = None, *, steps: int = 200,
+           height: float | None = None) -> BVHResult:
+    """Rotations on `template`'s skeleton whose FK puts the model joints on `targets` [F, 21, 3].
+
+    The warm start is `init_rotations` [F, J, 4] when given (the content's own
+    rotations), else the template's first frame turned to face each target
+    frame's heading.
+    """
+    frames = targets.shape[0]
+    parents = template.parents_tuple
+    local = np.repeat(template.local_positions[:1], frames, axis=0)
+    root = [j for j, p in enumerate(parents) if p < 0][0]
+    if init_rotations is None:
+        init = np.repeat(template.rotations[:1], frames, axis=0)
+        start_pose = _model_pose(template, joints, points, init[:1], local[:1])[0]
+        turn = np.array([preprocess.facing_yaw(t) for t in targets]) - preprocess.facing_yaw(start_pose)
+        init[:, root] = quat.mul(quat.from_axis_angle(np.array([0.0, 1.0, 0.0]), turn), init[:, root])
+    else:
+        init = np.asarray(init_rotations, np.float64)
+    if root in joints:  # start the root on its target
+        k = joints.index(root)
+        local[:, root] = targets[:, k] - quat.mul_vec(quat.normalize(init[:, root]), points[k])
+    height = retarget.skeleton_height(targets) if height is None else height
+    result = kinematics.inverse_kinematics(targets, init, local, parents, joints, points, scale=height,
+                                           steps=steps)
+    motion = template.with_animation(result.rotations, result.root_positions, frame_time=1.0 / fps)
+    reached = _model_pose(motion, joints, points, motion.rotations, motion.local_positions)
+    error = np.linalg.norm(reached - targets, axis=-1) / height
+    return BVHResult(motion=motion, mean_error=float(error.mean()), max_error=float(error.max()))
+
+
+def _model_pose(motion: bvh.Motion, joints, points, rotations, local_positions) -> np.ndarray:
+    grot, gpos = kinematics.fk(np.asarray(rotations), np.asarray(local_positions), motion.parents_tuple)
+    return retarget.place_points(grot, gpos, joints, points)

@@ -1,0 +1,298 @@
+"""Inverse kinematics, whole-clip style transfer (windows, blending, resampling, scaling) and the CLI."""
+
+import dataclasses
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from conftest import REPO, data_dir
+from jaxstyle import bvh, kinematics, retarget, skeleton, transfer
+from jaxstyle.cli import main
+from jaxstyle.data import preprocess, synthetic
+from jaxstyle.training.loop import train
+from tiny import tiny_config
+
+
+def _synthetic_motion(action="walk", style="old", seed=0, fps=60.0) -> bvh.Motion:
+    return synthetic.render(synthetic.sample_content(action, seed), style, fps=fps)
+
+
+# -- inverse kinematics ------------------------------------------------------------------
+
+
+def _ik_case(motion, frames=60):
+    motion = bvh.select_frames(motion, slice(0, frames))
+    joints, points = retarget.model_points(motion)
+    targets = retarget.place_points(*bvh.world_transforms(motion), joints, points)
+    return motion, joints, points, targets
+
+
+def test_ik_recovers_positions_from_a_cold_start_on_the_synthetic_skeleton():
+    motion, joints, points, targets = _ik_case(_synthetic_motion())
+    height = retarget.skeleton_height(targets)
+    cold = np.repeat(motion.rotations[:1], motion.num_frames, axis=0)  # first pose held still
+    result = kinematics.inverse_kinematics(targets, cold, motion.local_positions, motion.parents_tuple,
+                                           joints, points, scale=height)
+    assert result.rotations.shape == (motion.num_frames, motion.num_joints, 4)
+    np.testing.assert_allclose(np.linalg.norm(result.rotations, axis=-1), 1.0, atol=1e-6)
+    assert result.errors.mean() / height < 0.005
+    assert result.errors.max() / height < 0.05
+
+
+def test_ik_on_a_real_clip_with_end_site_targets():
+    path = data_dir("100style") / "angry_reference.bvh"
+    motion, joints, points, targets = _ik_case(bvh.read(path), frames=40)
+    assert np.abs(points).sum() > 0  # the hand points sit on End Site bones
+    height = retarget.skeleton_height(targets)
+    other = bvh.select_frames(bvh.read(path), slice(400, 440))  # warm start from other frames
+    result = kinematics.inverse_kinematics(targets, other.rotations, motion.local_positions,
+                                           motion.parents_tuple, joints, points, scale=height)
+    assert result.errors.mean() / height < 0.01
+
+
+@pytest.mark.parametrize("method,tolerance", [("lbfgs", 1e-4), ("adam", 3e-3)])
+def test_ik_warm_started_at_the_answer_stays_there(method, tolerance):
+    motion, joints, points, targets = _ik_case(_synthetic_motion("punch"), frames=30)
+    height = retarget.skeleton_height(targets)
+    args = (targets, motion.rotations, motion.local_positions, motion.parents_tuple, joints, points)
+    exact = kinematics.inverse_kinematics(*args, scale=height, steps=100, smoothness=0.0, prior=0.0,
+                                          method=method)
+    assert exact.errors.max() / height < tolerance  # Adam's first steps have a fixed size: it wanders a little
+    np.testing.assert_allclose(exact.root_positions, motion.local_positions[:, 0], atol=tolerance * height)
+    smoothed = kinematics.inverse_kinematics(*args, scale=height, steps=100, method=method)
+    assert smoothed.errors.max() / height < 5e-3  # the default smoothing costs little fit
+
+
+def test_ik_rejects_mismatched_frame_counts():
+    motion, joints, points, targets = _ik_case(_synthetic_motion(), frames=20)
+    with pytest.raises(ValueError, match="20 frames"):
+        kinematics.inverse_kinematics(targets, motion.rotations[:10], motion.local_positions,
+                                      motion.parents_tuple, joints, points, scale=1.0)
+
+
+# -- resampling, windows and blending ----------------------------------------------------
+
+
+@pytest.mark.parametrize("src,dst", [(120.0, 30.0), (50.0, 30.0), (30.0, 30.0), (24.0, 30.0)])
+def test_unresample_inverts_resample_on_smooth_motion(src, dst):
+    t = np.arange(200) / src
+    values = np.stack([np.sin(2 * t), np.cos(3 * t), t], -1)[:, None, :]
+    where = transfer.sample_positions(len(t), src, dst)
+    assert where[-1] == len(t) - 1
+    back = preprocess.unresample(preprocess.interpolate_frames(values, where), where, len(t))
+    assert back.shape == values.shape
+    np.testing.assert_allclose(back, values, atol=0.02)
+
+
+def test_blend_of_consistent_windows_gives_back_the_signal():
+    signal = np.cumsum(np.random.default_rng(0).normal(size=(50, 2)), axis=0)
+    starts = np.asarray(preprocess.window_starts(50, 16, 8))
+    pieces = np.stack([preprocess.cut_window(signal, s, 16)[0] for s in starts])
+    lengths = np.asarray([min(16, 50 - s) for s in starts])
+    np.testing.assert_allclose(transfer.blend(pieces, lengths, starts, 50), signal, atol=1e-12)
+    w = transfer.blend_weights(16)
+    assert (w > 0).all()
+    np.testing.assert_allclose(w[8:] + w[:8], 1.0)  # halves overlapping by a hop sum to one
+
+
+class _IdentityRun:
+    """A stand-in for a trained run whose stylizer returns its content unchanged."""
+
+    window, fps = 16, 30.0
+    actions = ["walk", "run"]
+
+    def __init__(self, workdir):
+        self.workdir = workdir
+
+    def require(self, branch):
+        pass
+
+    def normalize(self, positions):
+        return preprocess.to_representation(positions).astype(np.float32) / 10.0
+
+    def denormalize(self, values):
+        return preprocess.from_representation(values * 10.0)
+
+    def style_code(self, style, mask):
+        return np.zeros((style.shape[0], skeleton.NUM_JOINTS, 4), np.float32)
+
+    def inject(self, content, code, mask):
+        return content
+
+
+def test_identity_stylizer_reproduces_the_content_through_windows_placement_and_resampling(tmp_path):
+    motion = _synthetic_motion("walk", "neutral", fps=60.0)  # 60 fps clip, model at 30 fps, window 16
+    bvh.write(tmp_path / "skeleton.bvh", bvh.select_frames(motion, slice(0, 1)))
+    run = _IdentityRun(tmp_path)
+    clip = transfer.load_clip_from_motion(motion, "walk.bvh")
+    positions, views = transfer.stylize(run, clip, clip)
+    assert positions.shape == clip.positions.shape
+    height = retarget.skeleton_height(clip.positions)
+    # every second source frame is exact; between them linear interpolation of a smooth walk
+    np.testing.assert_allclose(positions[::2], clip.positions[::2], atol=1e-4 * height)
+    assert np.abs(positions - clip.positions).max() < 0.01 * height
+    assert views["content"].shape == views["result"].shape
+
+
+def test_scaled_skeleton_enters_the_model_frame_at_the_training_size(tmp_path):
+    motion = _synthetic_motion()
+    big = dataclasses.replace(motion, offsets=motion.offsets * 2.5, values=motion.values.copy(),
+                              end_sites=[(j, o * 2.5) for j, o in motion.end_sites])
+    big.values[:, :3] *= 2.5  # root position channels
+    run = _IdentityRun(tmp_path)
+    small_clip = transfer.load_clip_from_motion(motion, "a.bvh")
+    big_clip = transfer.load_clip_from_motion(big, "b.bvh")
+    assert big_clip.size == pytest.approx(2.5 * small_clip.size)
+    a = transfer.model_frame(run, small_clip, 1.0).to_model(small_clip.positions)
+    b = transfer.model_frame(run, big_clip, 1.0).to_model(big_clip.positions)
+    np.testing.assert_allclose(a, b, atol=1e-9)
+
+
+def test_bone_height_ignores_posture():
+    positions = retarget.model_positions(_synthetic_motion("jump"))
+    heights = [retarget.skeleton_height(positions[i:i + 1]) for i in range(0, len(positions), 5)]
+    assert max(heights) - min(heights) > 0.02 * np.mean(heights)  # posture changes the standing height
+    sizes = [retarget.bone_height(positions[i:i + 1]) for i in range(0, len(positions), 5)]
+    np.testing.assert_allclose(sizes, sizes[0], rtol=1e-6)  # but not the bone height
+
+
+# -- the command line on a tiny trained run ----------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory):
+    workdir = tmp_path_factory.mktemp("run")
+    train(tiny_config(tmp_path_factory.mktemp("cache")), workdir)
+    return workdir
+
+
+@pytest.fixture(scope="module")
+def clips(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("clips")
+    paths = {}
+    for action, style, fps in [("walk", "neutral", 60.0), ("run", "angry", 50.0)]:
+        paths[style] = folder / f"{style}_{action}.bvh"
+        bvh.write(paths[style], _synthetic_motion(action, style, fps=fps))
+    return paths
+
+
+@dataclasses.dataclass
+class _Result:
+    returncode: int
+    stdout: str
+    stderr: str
+
+
+@pytest.fixture
+def cli(capsys):
+    """Runs the command line in this process (compiled functions are shared between tests)."""
+    def run(*args):
+        capsys.readouterr()
+        code = main([str(a) for a in args])
+        out = capsys.readouterr()
+        return _Result(code, out.out, out.err)
+    return run
+
+
+def test_python_dash_m_entry_point_runs(tmp_path):
+    proc = subprocess.run([sys.executable, "-m", "jaxstyle", "stylize", "--help"], capture_output=True,
+                          text=True, cwd=REPO, timeout=120)
+    assert proc.returncode == 0 and "--content" in proc.stdout and "--style" in proc.stdout
+
+
+def test_stylize_writes_bvh_npy_and_render_on_the_content_skeleton(tiny_run, clips, tmp_path, cli):
+    out = tmp_path / "out" / "result.bvh"
+    proc = cli("stylize", "--ckpt", tiny_run, "--content", clips["neutral"], "--style", clips["angry"],
+                "--out", out, "--render", "--ik-steps", 200)
+    assert proc.returncode == 0, proc.stderr
+    content = bvh.read(clips["neutral"])
+    result = bvh.read(out)
+    assert result.names == content.names and result.num_frames == content.num_frames
+    assert result.frame_time == pytest.approx(content.frame_time)
+    np.testing.assert_allclose(result.offsets, content.offsets)
+    predicted = np.load(out.with_suffix(".npy"))
+    assert predicted.shape == (content.num_frames, skeleton.NUM_JOINTS, 3)
+    assert (out.parent / "result.gif").is_file()
+    assert "IK on the content's skeleton" in proc.stdout
+    assert sorted(p.name for p in out.parent.iterdir() if p.name.startswith(".")) == []  # no staging left
+
+
+def test_generate_writes_n_different_motions(tiny_run, clips, tmp_path, cli):
+    proc = cli("generate", "--ckpt", tiny_run, "--action", "run", "--style", clips["angry"], "--n", 3,
+                "--out", tmp_path / "gen", "--ik-steps", 100)
+    assert proc.returncode == 0, proc.stderr
+    motions = [np.load(tmp_path / "gen" / f"run_{i:02d}.npy") for i in range(3)]
+    assert all(m.shape == (8, skeleton.NUM_JOINTS, 3) for m in motions)
+    assert not np.allclose(motions[0], motions[1])
+    written = bvh.read(tmp_path / "gen" / "run_00.bvh")
+    assert written.names == bvh.read(clips["angry"]).names and written.num_frames == 8
+
+
+def test_ik_output_agrees_with_an_independent_reader(tiny_run, clips, tmp_path, cli):
+    bvhio = pytest.importorskip("bvhio", reason="bvhio (test extra) provides the independent reader")
+    out = tmp_path / "r.bvh"
+    assert cli("stylize", "--ckpt", tiny_run, "--content", clips["neutral"], "--style", clips["angry"],
+                "--out", out, "--ik-steps", 50).returncode == 0
+    ours = bvh.world_positions(bvh.read(out))
+    names = bvh.read(out).names
+    hierarchy = bvhio.readAsHierarchy(str(out))
+    for frame in (0, ours.shape[0] // 2, ours.shape[0] - 1):
+        hierarchy.loadPose(frame)
+        theirs = {joint.Name: np.asarray(joint.PositionWorld) for joint, _, _ in hierarchy.layout()}
+        np.testing.assert_allclose(np.stack([theirs[n] for n in names]), ours[frame], atol=1e-3)
+
+
+@pytest.mark.parametrize("case,needle", [
+    ("missing content", "no such file"),
+    ("not a run", "no config.json"),
+    ("no checkpoint", "holds no checkpoint"),
+    ("short clip", "at least 8"),
+    ("unmappable", "lacks"),
+    ("bad out", "ending in .bvh"),
+])
+def test_stylize_bad_input_is_one_message_and_no_output(case, needle, tiny_run, clips, tmp_path, cli):
+    content, ckpt, out = clips["neutral"], tiny_run, tmp_path / "o" / "x.bvh"
+    if case == "missing content":
+        content = tmp_path / "nope.bvh"
+    elif case == "not a run":  # checkpoints without their config.json
+        ckpt = tmp_path / "bare"
+        shutil.copytree(tiny_run / "checkpoints", ckpt / "checkpoints")
+    elif case == "no checkpoint":
+        ckpt = tmp_path / "empty"
+        ckpt.mkdir()
+        for name in ("config.json", "dataset.json"):
+            (ckpt / name).write_bytes((tiny_run / name).read_bytes())
+    elif case == "short clip":
+        content = tmp_path / "short.bvh"
+        bvh.write(content, bvh.select_frames(bvh.read(clips["neutral"]), slice(0, 5)))
+    elif case == "unmappable":
+        motion = bvh.read(clips["neutral"])
+        content = tmp_path / "renamed.bvh"
+        bvh.write(content, dataclasses.replace(motion, names=[f"J{i}" for i in range(motion.num_joints)]))
+    elif case == "bad out":
+        out = tmp_path / "o" / "x.txt"
+    proc = cli("stylize", "--ckpt", ckpt, "--content", content, "--style", clips["angry"], "--out", out)
+    assert proc.returncode == 2
+    assert needle in proc.stderr and "Traceback" not in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+    assert not (tmp_path / "o").exists() or not any((tmp_path / "o").iterdir())
+
+
+def test_generate_unknown_action_lists_the_valid_ones(tiny_run, clips, tmp_path, cli):
+    proc = cli("generate", "--ckpt", tiny_run, "--action", "fly", "--out", tmp_path / "g")
+    assert proc.returncode == 2
+    assert "unknown action 'fly'" in proc.stderr and "walk" in proc.stderr and "kick" in proc.stderr
+    assert not (tmp_path / "g").exists()
+
+
+def test_stylize_real_clip_with_a_100style_reference(tiny_run, tmp_path, cli):
+    content = data_dir("xia") / "neutral_01_000.bvh"
+    reference = data_dir("100style") / "angry_reference.bvh"
+    out = tmp_path / "x.bvh"
+    proc = cli("stylize", "--ckpt", tiny_run, "--content", content, "--style", reference, "--out", out,
+                "--ik-steps", 100)
+    assert proc.returncode == 0, proc.stderr
+    assert bvh.read(out).num_frames == bvh.read(content).num_frames
