@@ -20,10 +20,10 @@ def fid(features_a: np.ndarray, features_b: np.ndarray) -> float:
         raise ValueError("FID needs at least two samples on each side")
     mu_a, mu_b = a.mean(0), b.mean(0)
     cov_a, cov_b = np.cov(a, rowvar=False), np.cov(b, rowvar=False)
-    root, _ = scipy.linalg.sqrtm(cov_a @ cov_b, disp=False)
+    root = scipy.linalg.sqrtm(cov_a @ cov_b)
     if not np.isfinite(root).all():
         eps = 1e-6 * np.eye(cov_a.shape[0])
-        root, _ = scipy.linalg.sqrtm((cov_a + eps) @ (cov_b + eps), disp=False)
+        root = scipy.linalg.sqrtm((cov_a + eps) @ (cov_b + eps))
     if np.iscomplexobj(root):
         root = root.real
     return float(np.sum((mu_a - mu_b) ** 2) + np.trace(cov_a + cov_b - 2.0 * root))
