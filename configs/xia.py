@@ -13,7 +13,7 @@ from jaxstyle.config import base_config
 def get_config():
     config = base_config()
     config.dataset = "xia"
-    config.train.num_steps = 1200
+    config.train.num_steps = 800
     config.train.log_every = 100
     config.train.eval_every = 400
     config.train.checkpoint_every = 400

@@ -98,6 +98,16 @@ def test_blend_of_consistent_windows_gives_back_the_signal():
     np.testing.assert_allclose(w[8:] + w[:8], 1.0)  # halves overlapping by a hop sum to one
 
 
+def test_blend_leaves_no_seam_where_windows_disagree():
+    starts = np.asarray(preprocess.window_starts(64, 16, 8))
+    offsets = np.random.default_rng(1).normal(size=len(starts)) * 10.0
+    pieces = np.zeros((len(starts), 16, 1)) + offsets[:, None, None]  # each window says another value
+    out = transfer.blend(pieces, np.full(len(starts), 16), starts, 64)[:, 0]
+    biggest_disagreement = np.abs(np.diff(offsets)).max()
+    # a cut would jump by the whole disagreement; the raised cosine spreads it over the overlap
+    assert np.abs(np.diff(out)).max() < 0.25 * biggest_disagreement
+
+
 class _IdentityRun:
     """A stand-in for a trained run whose stylizer returns its content unchanged."""
 

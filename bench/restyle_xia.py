@@ -1,0 +1,93 @@
+"""Acceptance run: restyle one Xia clip with a reference of every other style, and ask the style evaluator.
+
+    python bench/restyle_xia.py --ckpt runs/xia [--content neutral_01_000.bvh] [--out bench/out/restyle]
+
+For each style other than the content's, it runs
+``python -m jaxstyle stylize --content C --style <style>_<same action>.bvh --render``
+(the reference is a clip of another take where one exists), then classifies
+the written positions with the run's ST-GCN style evaluator (trained by
+``eval.py --ckpt``; run that first): per style the evaluator's softmax
+averaged over the clip's windows, the predicted style, and the IK error the
+command reported. Prints a table; asserts nothing.
+"""
+
+import argparse
+import contextlib
+import io
+import pathlib
+import sys
+import time
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
+
+import jax  # noqa: E402
+import numpy as np  # noqa: E402
+
+from jaxstyle import cli, inference, transfer  # noqa: E402
+from jaxstyle.data import cache, xia  # noqa: E402
+from jaxstyle.evaluation import evaluators  # noqa: E402
+from jaxstyle.evaluation.config import eval_config  # noqa: E402
+
+
+def style_probabilities(run, evaluator, clip, positions, size) -> np.ndarray:
+    """Mean softmax of the style evaluator over the windows of clip-frame positions [F, 21, 3]."""
+    model = transfer.model_frame(run, clip, size).to_model(positions)
+    windows, lengths, _, _ = transfer.placed_windows(model, run.window, run.window // 2)
+    _, logits = evaluator.predict(run.normalize(windows), lengths, jax.random.key(0))
+    p = np.exp(logits - logits.max(-1, keepdims=True))
+    return (p / p.sum(-1, keepdims=True)).mean(0)
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--ckpt", default="runs/xia")
+    parser.add_argument("--data", default="../shared/data/xia")
+    parser.add_argument("--content", default="neutral_01_000.bvh")
+    parser.add_argument("--out", default="bench/out/restyle")
+    parser.add_argument("--evaluators", default=None, help="evaluator folder (default: eval.py's)")
+    args = parser.parse_args()
+    data = pathlib.Path(args.data)
+    run = inference.load_run(args.ckpt)
+    ds = inference.load_dataset(run)
+    cfg = eval_config()
+    folder = pathlib.Path(args.evaluators) if args.evaluators else evaluators.default_directory(
+        pathlib.Path(run.config.get("cache_dir") or cache.default_cache_dir()), ds, cfg)
+    evaluator = evaluators.load("stgcn_style", folder, cfg)
+    if evaluator is None:
+        sys.exit(f"no style evaluator in {folder}; run `python eval.py --ckpt {args.ckpt}` first")
+    content_style, action, _ = xia.parse_name(args.content)
+    content = transfer.load_clip(data / args.content)
+    size = transfer.training_size(run)
+    files = {f.name: f for f in xia.index_files(data)}
+    print(f"content {args.content}: evaluator says "
+          f"{run.styles[int(style_probabilities(run, evaluator, content, content.positions, size).argmax())]}")
+    print(f"{'reference':24s} {'predicted':>10s} {'p(reference style)':>19s} {'IK mean %':>9s} {'IK max %':>8s} {'s':>5s}")
+    hits = 0
+    styles = [s for s in run.styles if s != content_style]
+    for style in styles:
+        candidates = sorted(n for n, f in files.items() if f.style == style and f.action == action
+                            and n != args.content)
+        reference = next((n for n in candidates if not n.endswith("_000.bvh")), candidates[0])
+        out = pathlib.Path(args.out) / f"{pathlib.Path(args.content).stem}_as_{style}.bvh"
+        t = time.perf_counter()
+        text = io.StringIO()
+        with contextlib.redirect_stdout(text):
+            code = cli.main(["stylize", "--ckpt", args.ckpt, "--content", str(data / args.content),
+                             "--style", str(data / reference), "--out", str(out), "--render"])
+        seconds = time.perf_counter() - t
+        if code != 0:
+            print(f"{reference}: stylize failed")
+            continue
+        ik = next(line for line in text.getvalue().splitlines() if line.startswith("IK"))
+        mean = float(ik.split("mean ")[1].split(" %")[0])
+        worst = float(ik.split("max ")[1].split(" %")[0])
+        probs = style_probabilities(run, evaluator, content, np.load(out.with_suffix(".npy")), size)
+        predicted = run.styles[int(probs.argmax())]
+        hits += predicted == style
+        print(f"{reference:24s} {predicted:>10s} {probs[run.styles.index(style)]:19.2f} {mean:9.2f} "
+              f"{worst:8.2f} {seconds:5.0f}")
+    print(f"style evaluator names the reference's style for {hits} of {len(styles)} restyled clips")
+
+
+if __name__ == "__main__":
+    main()
