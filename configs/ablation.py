@@ -8,6 +8,7 @@
     python train.py --config configs/ablation.py:f                # (f) Recon + Content_pre + Content_con
     python train.py --config configs/ablation.py:g                # (g) Recon + Content_pre + Style_con
     python train.py --config configs/ablation.py:full             # the paper's model (Recon + both contrastive)
+    python train.py --config configs/ablation.py:swap             # ours: full + same-style swap reconstruction
     python train.py --config configs/ablation.py:c,xia --config.data_dir=../shared/data/xia
 
 The first argument picks the variant; an optional second one ("synthetic",
@@ -28,6 +29,8 @@ VARIANTS = {
     "e": dict(style_con=1.0, content_con=0.0, content_pre=0.0),
     "f": dict(style_con=0.0, content_con=1.0, content_pre=1.0),
     "g": dict(style_con=1.0, content_con=0.0, content_pre=1.0),
+    # not in the paper: the full model plus the same-style swap reconstruction (loss.style_swap)
+    "swap": dict(style_swap=1.0),
 }
 
 

@@ -55,3 +55,14 @@ def test_sampler_errors():
         BalancedSampler(idx, style, action, 200)
     with pytest.raises(DataError, match="two styles that share two actions"):
         BalancedSampler(idx, style, np.zeros_like(action), 8)
+
+
+def test_square_partners_of_the_train_step_match_the_sampler_layout():
+    from jaxstyle.training.steps import partner_in_square, same_style_partner
+    idx, style, action = _labels()
+    sampler = BalancedSampler(idx, style, action, 20, seed=0)
+    swap, other = np.asarray(same_style_partner(20)), np.asarray(partner_in_square(20))
+    for step in range(20):
+        b = sampler.batch(step)
+        assert (style[b[swap]] == style[b]).all() and (action[b[swap]] != action[b]).all()
+        assert (style[b[other]] != style[b]).all() and (action[b[other]] == action[b]).all()

@@ -112,7 +112,7 @@ def test_sharded_step_equals_single_device_step(branch):
     # Plain SGD: Adam turns gradients that are zero up to rounding into +-lr steps, which
     # would compare rounding noise rather than the sharded computation.
     tx = optax.sgd(0.05)
-    loss_cfg = LossConfig(content_pre=1.0)
+    loss_cfg = LossConfig(content_pre=1.0, style_swap=1.0)  # every optional term on
     results = []
     for mesh in (sharding.make_mesh(devices[:1]), sharding.make_mesh(devices[:2])):
         graphdef, params = state.create(branch, cfg, 0)  # fresh: the step donates its inputs
@@ -127,6 +127,8 @@ def test_sharded_step_equals_single_device_step(branch):
             p, o, metrics = step(p, o, sharding.shard_batch(_batch(1), mesh), jax.random.key(1))
         results.append((jax.device_get(p), jax.device_get(metrics)))
     (p1, m1), (p2, m2) = results
+    if branch == "stylizer":
+        assert {"recon", "style_con", "content_con", "content_pre", "style_swap"} <= set(m1)
     for a, b in zip(jax.tree.leaves(p1), jax.tree.leaves(p2)):
         np.testing.assert_allclose(np.asarray(a), np.asarray(b), atol=1e-5, rtol=1e-5)
     for k in m1:

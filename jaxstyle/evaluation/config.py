@@ -9,6 +9,7 @@ def eval_config() -> ml_collections.ConfigDict:
     c = ml_collections.ConfigDict()
     c.seed = 0                    # evaluator initialisation and training order
     c.replications = 20           # seeds 0..19; mean +- 1.96 sigma / sqrt(n)
+    c.generation_samples = 1000   # generated motions per replication (at most half the training windows)
     c.diversity_pairs = 200       # Action2Motion's S_d
     c.multimodality_pairs = 20    # Action2Motion's S_l, per action
     c.transfer_contents = 256     # validation content windows per replication (each x every style)

@@ -1,7 +1,8 @@
 """The evaluation protocol: 20 replications of generation (Table 1) and style transfer (Table 2).
 
 Generation (Table 1 layout), per replication r (seed r):
-  GT1 and GT2 are two independent shuffles of the training windows. For every
+  GT1 and GT2 are two independent draws of ``generation_samples`` training
+  windows (at most half of them, so that the two differ). For every
   GT1 window the generator makes one motion of the same action and length,
   stylized with a real training window of the same style as reference. The
   GRU classifier's 30-d features give FID (against GT1), Diversity and
@@ -66,7 +67,10 @@ def generation_replication(ctx: Context, r: int) -> dict[str, dict[str, float]]:
     rng = np.random.default_rng(r)
     key = jax.random.key(r)
     train = ds.train_indices
-    gt1, gt2 = rng.permutation(train), rng.permutation(train)
+    # Two independent draws of real windows. At most half the training windows each, so that
+    # the real row compares two different samples (two shuffles of a whole set have FID 0).
+    n = max(2, min(int(cfg.generation_samples), len(train) // 2))
+    gt1, gt2 = rng.permutation(train)[:n], rng.permutation(train)[:n]
     actions, styles, lengths, mask = ds.action[gt1], ds.style[gt1], ds.lengths[gt1], ds.mask[gt1]
     motion = chunked(lambda a, m, k: run.generate(a, k, m), actions, mask, key=jax.random.fold_in(key, 0))
     if run.has("stylizer"):

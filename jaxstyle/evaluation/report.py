@@ -197,7 +197,8 @@ def markdown_report(results: dict[str, Any], images: dict[str, str]) -> str:
         if key in images:
             lines += [f"## {caption}", "", f"![{caption}]({images[key]})", ""]
     lines += ["## Protocol", "",
-              "Generation: per replication, GT1 and GT2 are two shuffles of the training windows; one motion is "
+              "Generation: per replication, GT1 and GT2 are two independent draws of "
+              f"{results.get('generation_samples', '?')} training windows; one motion is "
               "generated per GT1 window (same action and length) and stylized with a random training window "
               "of the same style. FID, Diversity (200 pairs) and Multimodality (20 pairs per action) use the "
               "GRU classifier's 30-d features; Accuracy its predictions; the real row's FID is FID(GT1, GT2).",

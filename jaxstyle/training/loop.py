@@ -161,7 +161,12 @@ def train(config: ml_collections.ConfigDict, workdir: str | pathlib.Path) -> dic
         ckpt.close()
     summary["step"] = max(int(tc.num_steps), start)
     if jax.process_index() == 0:
-        plot_loss_curves(writer.read(), workdir / "loss_curves.png")
+        records = writer.read()
+        last: dict[str, Any] = {}
+        for record in records:  # a resumed run that had nothing left to do still reports its last values
+            last.update({k: v for k, v in record.items() if k != "step"})
+        summary = {**last, **summary}
+        plot_loss_curves(records, workdir / "loss_curves.png")
         (workdir / "train_summary.json").write_text(json.dumps(summary, indent=1) + "\n")
     return summary
 

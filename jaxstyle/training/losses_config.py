@@ -13,6 +13,7 @@ class LossConfig:
     style_con: float = 1.0
     content_con: float = 1.0
     content_pre: float = 0.0
+    style_swap: float = 0.0
     velocity: float = 1.0
     gen_recon: float = 1.0
     kl: float = 1e-3

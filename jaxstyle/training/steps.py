@@ -28,6 +28,12 @@ def partner_in_square(batch_size: int) -> jnp.ndarray:
     return (jnp.arange(batch_size) // 4) * 4 + base[jnp.arange(batch_size) % 4]
 
 
+def same_style_partner(batch_size: int) -> jnp.ndarray:
+    """For the same square layout: the (s, a') / (s', a') partner, same style and another action."""
+    base = jnp.asarray([1, 0, 3, 2])
+    return (jnp.arange(batch_size) // 4) * 4 + base[jnp.arange(batch_size) % 4]
+
+
 def stylizer_loss(graphdef: nnx.GraphDef, params: nnx.State, batch: Batch, key: jax.Array,
                   cfg: LossConfig) -> tuple[jax.Array, dict[str, jax.Array]]:
     """Total loss and its terms for the stylizer branch."""
@@ -47,6 +53,12 @@ def stylizer_loss(graphdef: nnx.GraphDef, params: nnx.State, batch: Batch, key: 
         terms["content_con"] = losses.supervised_contrastive(model.content_embedding(cf, m), batch["action"],
                                                              cfg.temperature)
         total = total + cfg.content_con * terms["content_con"]
+    if cfg.style_swap:
+        # The style code of a same-style window of another action must rebuild x as well as x's own
+        # code does: the code may carry style, but not the action or the posture of its window.
+        swapped = model.inject(cf, code[same_style_partner(x.shape[0])], m)
+        terms["style_swap"] = losses.reconstruction(swapped, x, m, cfg.velocity)
+        total = total + cfg.style_swap * terms["style_swap"]
     if cfg.content_pre:
         partner = partner_in_square(x.shape[0])
         transferred = model.inject(cf, code[partner], m)
