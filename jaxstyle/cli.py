@@ -124,10 +124,10 @@ def _stylize(args) -> None:
           f"{content.fps:.0f} fps) in the style of {style.path}")
     positions, views = transfer.stylize(run, content, style)
     height = retarget.skeleton_height(content.positions)
-    result = transfer.to_bvh(content.motion, content.joints, content.points, positions, content.fps,
+    written_motion = transfer.to_bvh(content.motion, content.joints, content.points, positions, content.fps,
                              init_rotations=content.motion.rotations, steps=args.ik_steps, height=height)
     with _staging(out.parent) as tmp:
-        bvh.write(tmp / out.name, result.motion)
+        bvh.write(tmp / out.name, written_motion)
         mean, worst = _check_written(tmp / out.name, positions, content.joints, content.points, height)
         np.save(tmp / (out.stem + ".npy"), positions.astype(np.float32))
         written = [out, out.with_suffix(".npy")]
@@ -175,7 +175,7 @@ def _generate(args) -> None:
         errors = []
         for i, (motion, (result, height)) in enumerate(zip(motions, results)):
             name = f"{args.action}_{i:02d}"
-            bvh.write(tmp / f"{name}.bvh", result.motion)
+            bvh.write(tmp / f"{name}.bvh", result)
             errors.append(_check_written(tmp / f"{name}.bvh", motion, joints, points, height))
             np.save(tmp / f"{name}.npy", motion.astype(np.float32))
             written += [out / f"{name}.bvh", out / f"{name}.npy"]

@@ -226,19 +226,12 @@ def generate(run: Run, action: str, style: Clip | None, n: int, seed: int,
     return run.denormalize(motion).astype(np.float64) / scale
 
 
-@dataclasses.dataclass(frozen=True)
-class BVHResult:
-    """A motion on a file skeleton, and how far its FK lands from the target positions."""
-
-    motion: bvh.Motion
-    mean_error: float  # mean distance over frames and model joints, relative to the skeleton's height
-    max_error: float
-
-
 def to_bvh(template: bvh.Motion, joints: list[int], points: np.ndarray, targets: np.ndarray,
            fps: float, init_rotations: np.ndarray | None = None, *, steps: int = 200,
-           height: float | None = None) -> BVHResult:
-    """Rotations on `template`'s skeleton whose FK puts the model joints on `targets` [F, 21, 3].
+           height: float | None = None) -> bvh.Motion:
+    """A motion on `template`'s skeleton whose FK puts the model joints on `targets` [F, 21, 3].
+
+    How close it lands is measured by the caller on the file as written (see ``jaxstyle.cli``).
 
     The warm start is `init_rotations` [F, J, 4] when given (the content's own
     rotations), else the template's first frame turned to face each target
@@ -261,10 +254,7 @@ def to_bvh(template: bvh.Motion, joints: list[int], points: np.ndarray, targets:
     height = retarget.skeleton_height(targets) if height is None else height
     result = kinematics.inverse_kinematics(targets, init, local, parents, joints, points, scale=height,
                                            steps=steps)
-    motion = template.with_animation(result.rotations, result.root_positions, frame_time=1.0 / fps)
-    reached = _model_pose(motion, joints, points, motion.rotations, motion.local_positions)
-    error = np.linalg.norm(reached - targets, axis=-1) / height
-    return BVHResult(motion=motion, mean_error=float(error.mean()), max_error=float(error.max()))
+    return template.with_animation(result.rotations, result.root_positions, frame_time=1.0 / fps)
 
 
 def _model_pose(motion: bvh.Motion, joints, points, rotations, local_positions) -> np.ndarray:
