@@ -102,6 +102,18 @@ class Run:
         return np.asarray(_inject_fn(self.graphdefs["stylizer"])(self.params["stylizer"], content, code,
                                                                  _mask(mask, content)))
 
+    def content_features(self, content: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
+        """Per-frame content features CF [B, T, J, D] of standardised content windows [B, T, J, 3]."""
+        self.require("stylizer")
+        return np.asarray(_content_fn(self.graphdefs["stylizer"])(self.params["stylizer"], content,
+                                                                  _mask(mask, content)))
+
+    def inject_features(self, cf: np.ndarray, code: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
+        """Stylized windows [B, T, J, 3] from content features CF [B, T, J, D] and style codes [B, J, D]."""
+        self.require("stylizer")
+        return np.asarray(_inject_cf_fn(self.graphdefs["stylizer"])(self.params["stylizer"], cf, code,
+                                                                    _mask(mask, cf)))
+
     def stylize(self, content: np.ndarray, content_mask: np.ndarray | None, style: np.ndarray,
                 style_mask: np.ndarray | None) -> np.ndarray:
         """Content windows [B, T, J, 3] in the style of reference windows [B, T', J, 3] (standardised)."""
@@ -163,6 +175,24 @@ def _inject_fn(graphdef):
     def fn(params, x, code, m):
         model = nnx.merge(graphdef, params, copy=True)
         return model.inject(model.content_features(x, m), code, m)
+    return fn
+
+
+@functools.lru_cache(maxsize=8)
+def _content_fn(graphdef):
+    @jax.jit
+    def fn(params, x, m):
+        model = nnx.merge(graphdef, params, copy=True)
+        return model.content_features(x, m)
+    return fn
+
+
+@functools.lru_cache(maxsize=8)
+def _inject_cf_fn(graphdef):
+    @jax.jit
+    def fn(params, cf, code, m):
+        model = nnx.merge(graphdef, params, copy=True)
+        return model.inject(cf, code, m)
     return fn
 
 

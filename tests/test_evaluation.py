@@ -13,8 +13,8 @@ import scipy.stats
 
 from conftest import REPO
 from jaxstyle.evaluation import config as eval_config_lib
-from jaxstyle.evaluation import evaluators, graph, metrics, runner, statistics
-from jaxstyle import skeleton
+from jaxstyle.evaluation import evaluators, graph, metrics, protocol, runner, statistics
+from jaxstyle import inference, skeleton
 from jaxstyle.training.loop import train
 from jaxstyle.training.run_files import RunError
 from tiny import tiny_config
@@ -223,3 +223,16 @@ def test_evaluator_checkpoint_round_trip(evaluated, tiny_run):
     assert l1.shape == (3, 8)
     np.testing.assert_allclose(l1, l2, rtol=1e-5, atol=1e-6)
     assert evaluators.load("stgcn_style", pathlib.Path(folder) / "nowhere", cfg) is None
+
+
+def test_deduplicated_transfer_equals_stylizing_every_pair(tiny_run):
+    workdir, cache = tiny_run
+    run = inference.load_run(workdir)
+    ds = inference.load_dataset(run, str(cache))
+    ctx = protocol.Context(run, ds, {}, _tiny_eval_config())
+    content, ref, target = protocol.transfer_pairs(ds, np.random.default_rng(3), 16)
+    assert len(np.unique(content)) < len(content)  # each content meets every style
+    fast = protocol._stylize(ctx, content, ref)
+    direct = run.stylize(ctx.motion(content), ds.mask[content], ctx.motion(ref), ds.mask[ref])
+    assert fast.shape == direct.shape == (len(content), *ds.windows.shape[1:])
+    np.testing.assert_allclose(fast, direct, rtol=1e-4, atol=1e-5)

@@ -56,9 +56,19 @@ def _by_label(labels: np.ndarray, indices: np.ndarray) -> dict[int, np.ndarray]:
 
 
 def _stylize(ctx: Context, content_idx: np.ndarray, ref_idx: np.ndarray) -> np.ndarray:
+    """Stylized windows of (content window, reference window) pairs.
+
+    Each distinct content window goes through the content extractor once and
+    each distinct reference through the style extractor once (every content
+    meets every style, so a replication repeats both many times); only the
+    injector runs per pair.
+    """
     run, ds = ctx.run, ctx.ds
-    code = chunked(run.style_code, ctx.motion(ref_idx), ds.mask[ref_idx])
-    return chunked(run.inject, ctx.motion(content_idx), code, ds.mask[content_idx])
+    contents, c_of = np.unique(content_idx, return_inverse=True)
+    refs, r_of = np.unique(ref_idx, return_inverse=True)
+    code = chunked(run.style_code, ctx.motion(refs), ds.mask[refs])
+    cf = chunked(run.content_features, ctx.motion(contents), ds.mask[contents])
+    return chunked(lambda c, r, m: run.inject_features(cf[c], code[r], m), c_of, r_of, ds.mask[content_idx])
 
 
 def generation_replication(ctx: Context, r: int) -> dict[str, dict[str, float]]:
@@ -130,7 +140,7 @@ def transfer_replication(ctx: Context, r: int) -> tuple[dict[str, dict[str, floa
     unique = np.unique(content)
     f_real, lg_real_act = ctx.predict("stgcn_action", ctx.motion(unique), ds.lengths[unique], key)
     _, lg_real_sty = ctx.predict("stgcn_style", ctx.motion(unique), ds.lengths[unique], key)
-    _, lg_id_sty = ctx.predict("stgcn_style", ctx.motion(content), lengths, key)
+    lg_id_sty = lg_real_sty[np.searchsorted(unique, content)]  # doing nothing: each content as it is
     model = {"cra": metrics.accuracy(lg_act, ds.action[content]),
              "sra": metrics.accuracy(lg_sty, target),
              "fmd": metrics.fid(f_real, f_out)}

@@ -20,6 +20,7 @@ import numpy as np
 from absl import logging
 
 from jaxstyle import data
+from jaxstyle.data import augment
 from jaxstyle.data.sampler import BalancedSampler
 from jaxstyle.models import ModelConfig
 from jaxstyle.training import run_files, sharding, state
@@ -79,6 +80,8 @@ def train(config: ml_collections.ConfigDict, workdir: str | pathlib.Path) -> dic
     logging.info("config:\n%s", config)
     tc = config.train
     branches = enabled_branches(config)
+    mirror_p = float(tc.mirror)
+    augment.mirror_flags(int(config.seed), 0, 1, mirror_p)  # rejects a bad probability before any work
     model_cfg = ModelConfig.from_config(config)
     loss_cfg = LossConfig.from_config(config)
     ds = load_data(config)
@@ -115,6 +118,7 @@ def train(config: ml_collections.ConfigDict, workdir: str | pathlib.Path) -> dic
         logging.info("resumed from %s at step %d", ckpt.directory / str(latest), start)
 
     motion = ds.normalized_windows()
+    mirrored = ds.normalize(augment.mirror(ds.windows)) if mirror_p > 0 else None
     writer = MetricsWriter(workdir, enabled=jax.process_index() == 0)
     progress = Progress(int(tc.num_steps), start, bool(tc.progress_bar) and jax.process_index() == 0)
     last_good = latest
@@ -125,7 +129,11 @@ def train(config: ml_collections.ConfigDict, workdir: str | pathlib.Path) -> dic
         with jax.set_mesh(mesh):
             for step in range(start, int(tc.num_steps)):
                 idx = sampler.batch(step)
-                batch = sharding.shard_batch({"motion": motion[idx], "mask": ds.mask[idx],
+                x = motion[idx]
+                if mirrored is not None:
+                    flip = augment.mirror_flags(int(config.seed), step, len(idx), mirror_p)
+                    x = np.where(flip[:, None, None, None], mirrored[idx], x)
+                batch = sharding.shard_batch({"motion": x, "mask": ds.mask[idx],
                                               "style": ds.style[idx], "action": ds.action[idx]}, mesh)
                 values: dict[str, float] = {}
                 for branch in branches:
