@@ -42,6 +42,7 @@ def base_config() -> ml_collections.ConfigDict:
     c.model.blocks = "both"      # "both" (SA and TA), "spatial" (SA only), "temporal" (TA only)
     c.model.layer_norm = True    # pre-LayerNorm in SA/TA blocks
     c.model.projection_head = True  # MLP head before each contrastive loss (as in Khosla et al.)
+    c.model.content_residual = False  # SAIN/TAIN: keep the un-normalised stream (IN only before attention/MLP)
 
     c.loss = ml_collections.ConfigDict()
     c.loss.temperature = 0.8     # tau of both supervised contrastive losses

@@ -128,6 +128,19 @@ def test_sain_and_tain_remove_per_sample_offsets():
             np.testing.assert_allclose(y2[b, :n], y1[b, :n], atol=2e-3)
 
 
+def test_residual_sain_and_tain_carry_per_sample_offsets_through_the_stream():
+    """With residual=True the normalisation only feeds attention and MLP: an offset passes straight through."""
+    rngs = nnx.Rngs(0)
+    x, m = _x(), _mask()
+    offset = _x(3, (B, 1, 1, D))
+    for block in (nn.SAIN(D, 4, 2, residual=True, rngs=rngs), nn.TAIN(D, 4, 2, T, residual=True, rngs=rngs)):
+        y1 = block(x, m)
+        y2 = block(x + offset, m)
+        for b, n in enumerate((8, 5, 3)):
+            np.testing.assert_allclose(y2[b, :n], y1[b, :n] + offset[b, 0], atol=2e-3)
+        assert float(jnp.abs(block(2.0 * x, m) - 2.0 * y1).max()) > 1e-2  # not a linear map
+
+
 def test_temporal_embedding_rejects_long_clips():
     emb = nn.TemporalEmbedding(4, D, rngs=nnx.Rngs(0))
     with pytest.raises(ValueError, match="longer than the model's window of 4"):

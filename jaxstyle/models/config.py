@@ -24,6 +24,7 @@ class ModelConfig:
     blocks: str = "both"
     layer_norm: bool = True
     projection_head: bool = True
+    content_residual: bool = False
 
     def __post_init__(self):
         if self.blocks not in BLOCK_SETS:

@@ -17,9 +17,10 @@ class ContentExtractor(nnx.Module):
         blocks = []
         for _ in range(cfg.depth):
             if cfg.spatial:
-                blocks.append(SAIN(cfg.dim, cfg.heads, cfg.mlp_ratio, rngs=rngs))
+                blocks.append(SAIN(cfg.dim, cfg.heads, cfg.mlp_ratio, residual=cfg.content_residual, rngs=rngs))
             if cfg.temporal:
-                blocks.append(TAIN(cfg.dim, cfg.heads, cfg.mlp_ratio, cfg.frames, rngs=rngs))
+                blocks.append(TAIN(cfg.dim, cfg.heads, cfg.mlp_ratio, cfg.frames, residual=cfg.content_residual,
+                                   rngs=rngs))
         self.blocks = nnx.List(blocks)
 
     def __call__(self, x: jax.Array, mask: jax.Array | None = None) -> jax.Array:

@@ -13,10 +13,17 @@ from jaxstyle.nn.mlp import MLP
 
 
 class TAIN(nnx.Module):
-    """+ pos; IN over valid frames, + TemporalAttention; IN over valid frames, + MLP. [B, T, J, D] -> same."""
+    """+ pos; IN over valid frames, + TemporalAttention; IN over valid frames, + MLP. [B, T, J, D] -> same.
 
-    def __init__(self, dim: int, heads: int, mlp_ratio: int, frames: int, *, rngs: nnx.Rngs):
+    `residual` as in SAIN: False (default) lets only normalised features
+    through; True feeds the normalised features to attention and MLP and keeps
+    the un-normalised stream, so the clip's amplitudes (speed, bounce) reach CF.
+    """
+
+    def __init__(self, dim: int, heads: int, mlp_ratio: int, frames: int, *, residual: bool = False,
+                 rngs: nnx.Rngs):
         self.pos = TemporalEmbedding(frames, dim, rngs=rngs)
+        self.residual = residual
         self.in1 = ChannelAffine(dim)
         self.in2 = ChannelAffine(dim)
         self.attn = MultiHeadAttention(dim, heads, rngs=rngs)
@@ -24,7 +31,7 @@ class TAIN(nnx.Module):
 
     def __call__(self, x: jax.Array, mask: jax.Array | None = None) -> jax.Array:
         x = self.pos(x)
-        x = self.in1(instance_norm(x, TIME, mask))
-        x = x + temporal_attention(self.attn, x, mask)
-        x = self.in2(instance_norm(x, TIME, mask))
-        return x + self.mlp(x)
+        h = self.in1(instance_norm(x, TIME, mask))
+        x = (x if self.residual else h) + temporal_attention(self.attn, h, mask)
+        h = self.in2(instance_norm(x, TIME, mask))
+        return (x if self.residual else h) + self.mlp(h)
