@@ -1,0 +1,75 @@
+"""Which validation clips the learned features and the evaluators place in the wrong class.
+
+    python bench/feature_separation.py --ckpt runs/xia
+
+For a trained run: the nearest-class-mean accuracy of the stylizer's style
+features by style and content features by action (as train.py reports it),
+then per validation clip the predicted classes of its windows; the same
+accuracy from hand-made window features (each alone, and all together); and,
+where eval.py has trained the run's evaluators, which validation clips each
+of them gets wrong. Prints; asserts nothing.
+"""
+
+import argparse
+import json
+import pathlib
+import sys
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
+
+import jax  # noqa: E402
+import numpy as np  # noqa: E402
+
+from jaxstyle import inference  # noqa: E402
+from jaxstyle.data import features  # noqa: E402
+from jaxstyle.evaluation import evaluators  # noqa: E402
+from jaxstyle.evaluation.config import eval_config  # noqa: E402
+
+
+def _predict_ncm(x, labels, train, test):
+    classes = np.unique(labels[train])
+    means = np.stack([x[train][labels[train] == c].mean(0) for c in classes])
+    return classes[((x[test][:, None] - means[None]) ** 2).sum(-1).argmin(1)]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--ckpt", required=True)
+    args = parser.parse_args()
+    run = inference.load_run(args.ckpt)
+    ds = inference.load_dataset(run)
+    train, val = ds.train_indices, ds.val_indices
+    sf, cf = run.features(ds.normalized_windows(), ds.mask)
+    print(f"{args.ckpt} step {run.step}: {len(train)} training, {len(val)} validation windows")
+    for what, f, labels, names in (("style features by style", sf, ds.style, ds.styles),
+                                   ("content features by action", cf, ds.action, ds.actions)):
+        f = f / np.linalg.norm(f, axis=1, keepdims=True)
+        pred = _predict_ncm(f, labels, train, val)
+        print(f"\n{what}: nearest-class-mean accuracy {(pred == labels[val]).mean():.3f}")
+        for c in np.unique(ds.window_clip[val]):
+            sel = ds.window_clip[val] == c
+            got = {names[p]: int((pred[sel] == p).sum()) for p in np.unique(pred[sel])}
+            print(f"  {ds.clip_names[c]:24s} {names[labels[val][sel][0]]:10s} -> {got}")
+    print("\nhand-made features, nearest class mean by action (each alone, then all):")
+    print("  " + ", ".join(f"{k} {v:.2f}" for k, v in
+                          features.separability(ds.windows, ds.mask, ds.action, train, val).items()))
+    metrics = pathlib.Path(args.ckpt) / "metrics.json"
+    if not metrics.is_file():
+        print("\n(no metrics.json: run eval.py --ckpt first to see the evaluators' errors)")
+        return
+    info = json.loads(metrics.read_text())["evaluators"]
+    print("\nevaluators on the validation split:")
+    for name, meta in info.items():
+        ev = evaluators.load(name, pathlib.Path(meta["dir"]).parent, eval_config())
+        if ev is None:
+            print(f"  {name}: not found in {meta['dir']}")
+            continue
+        _, logits = ev.predict(ds.normalize(ds.windows[val]), ds.lengths[val], jax.random.key(0))
+        labels = ds.style[val] if name.endswith("style") else ds.action[val]
+        wrong = logits.argmax(-1) != labels
+        clips = sorted({ds.clip_names[ds.window_clip[w]] for w in val[wrong]})
+        print(f"  {name}: accuracy {1 - wrong.mean():.3f}; wrong windows from {clips}")
+
+
+if __name__ == "__main__":
+    main()
