@@ -1,10 +1,11 @@
 """Which validation clips the learned features and the evaluators place in the wrong class.
 
-    python bench/feature_separation.py --ckpt runs/xia
+    python bench/feature_separation.py --ckpt runs/xia [--step 400]
 
 For a trained run: the nearest-class-mean accuracy of the stylizer's style
-features by style and content features by action (as train.py reports it),
-then per validation clip the predicted classes of its windows; the same
+features by style and content features by action (as train.py reports it,
+over windows, and over clips by majority vote), then per validation clip the
+predicted classes of its windows; the same
 accuracy from hand-made window features (each alone, and all together); and,
 where eval.py has trained the run's evaluators, which validation clips each
 of them gets wrong. Prints; asserts nothing.
@@ -35,8 +36,9 @@ def _predict_ncm(x, labels, train, test):
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--ckpt", required=True)
+    parser.add_argument("--step", type=int, default=None, help="checkpoint step (default: the latest)")
     args = parser.parse_args()
-    run = inference.load_run(args.ckpt)
+    run = inference.load_run(args.ckpt, args.step)
     ds = inference.load_dataset(run)
     train, val = ds.train_indices, ds.val_indices
     sf, cf = run.features(ds.normalized_windows(), ds.mask)
@@ -45,11 +47,17 @@ def main() -> None:
                                    ("content features by action", cf, ds.action, ds.actions)):
         f = f / np.linalg.norm(f, axis=1, keepdims=True)
         pred = _predict_ncm(f, labels, train, val)
-        print(f"\n{what}: nearest-class-mean accuracy {(pred == labels[val]).mean():.3f}")
-        for c in np.unique(ds.window_clip[val]):
+        lines, right = [], 0
+        clips = np.unique(ds.window_clip[val])
+        for c in clips:
             sel = ds.window_clip[val] == c
-            got = {names[p]: int((pred[sel] == p).sum()) for p in np.unique(pred[sel])}
-            print(f"  {ds.clip_names[c]:24s} {names[labels[val][sel][0]]:10s} -> {got}")
+            votes = np.bincount(pred[sel], minlength=len(names))
+            right += int(votes.argmax() == labels[val][sel][0])
+            got = {names[p]: int(votes[p]) for p in np.flatnonzero(votes)}
+            lines.append(f"  {ds.clip_names[c]:24s} {names[labels[val][sel][0]]:10s} -> {got}")
+        print(f"\n{what}: nearest-class-mean accuracy {(pred == labels[val]).mean():.3f} over windows, "
+              f"{right}/{len(clips)} clips by majority vote")
+        print("\n".join(lines))
     print("\nhand-made features, nearest class mean by action (each alone, then all):")
     print("  " + ", ".join(f"{k} {v:.2f}" for k, v in
                           features.separability(ds.windows, ds.mask, ds.action, train, val).items()))
