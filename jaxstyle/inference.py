@@ -98,9 +98,7 @@ class Run:
 
     def inject(self, content: np.ndarray, code: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
         """Stylized windows [B, T, J, 3] from standardised content windows and style codes [B, J, D]."""
-        self.require("stylizer")
-        return np.asarray(_inject_fn(self.graphdefs["stylizer"])(self.params["stylizer"], content, code,
-                                                                 _mask(mask, content)))
+        return self.inject_features(self.content_features(content, mask), code, mask)
 
     def content_features(self, content: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
         """Per-frame content features CF [B, T, J, D] of standardised content windows [B, T, J, 3]."""
@@ -166,15 +164,6 @@ def _style_code_fn(graphdef):
     def fn(params, x, m):
         model = nnx.merge(graphdef, params, copy=True)
         return model.style_code(model.style_features(x, m), m)
-    return fn
-
-
-@functools.lru_cache(maxsize=8)
-def _inject_fn(graphdef):
-    @jax.jit
-    def fn(params, x, code, m):
-        model = nnx.merge(graphdef, params, copy=True)
-        return model.inject(model.content_features(x, m), code, m)
     return fn
 
 
