@@ -125,7 +125,8 @@ def _stylize(args) -> None:
     positions, views = transfer.stylize(run, content, style)
     height = retarget.skeleton_height(content.positions)
     written_motion = transfer.to_bvh(content.motion, content.joints, content.points, positions, content.fps,
-                             init_rotations=content.motion.rotations, steps=args.ik_steps, height=height)
+                                     init_rotations=content.motion.rotations, steps=args.ik_steps,
+                                     height=height)
     with _staging(out.parent) as tmp:
         bvh.write(tmp / out.name, written_motion)
         mean, worst = _check_written(tmp / out.name, positions, content.joints, content.points, height)

@@ -71,6 +71,11 @@ def _stylize(ctx: Context, content_idx: np.ndarray, ref_idx: np.ndarray) -> np.n
     return chunked(lambda c, r, m: run.inject_features(cf[c], code[r], m), c_of, r_of, ds.mask[content_idx])
 
 
+def generation_sample_count(ds: MotionDataset, cfg) -> int:
+    """Windows in each of GT1 and GT2: ``generation_samples``, at most half the training windows."""
+    return max(2, min(int(cfg.generation_samples), len(ds.train_indices) // 2))
+
+
 def generation_replication(ctx: Context, r: int) -> dict[str, dict[str, float]]:
     """One replication of Table 1: {'model': {...}, 'real': {...}}."""
     run, ds, cfg = ctx.run, ctx.ds, ctx.cfg
@@ -79,7 +84,7 @@ def generation_replication(ctx: Context, r: int) -> dict[str, dict[str, float]]:
     train = ds.train_indices
     # Two independent draws of real windows. At most half the training windows each, so that
     # the real row compares two different samples (two shuffles of a whole set have FID 0).
-    n = max(2, min(int(cfg.generation_samples), len(train) // 2))
+    n = generation_sample_count(ds, cfg)
     gt1, gt2 = rng.permutation(train)[:n], rng.permutation(train)[:n]
     actions, styles, lengths, mask = ds.action[gt1], ds.style[gt1], ds.lengths[gt1], ds.mask[gt1]
     motion = chunked(lambda a, m, k: run.generate(a, k, m), actions, mask, key=jax.random.fold_in(key, 0))

@@ -76,7 +76,7 @@ def evaluate(ckpt: str | pathlib.Path, cfg, cache_dir: str | None = None, data_d
         "synthetic": ds.spec.dataset == "synthetic", "replications": n, "height": ds.height,
         "train_windows": int(len(ds.train_indices)), "val_windows": int(len(ds.val_indices)),
         "transfer_contents": int(cfg.transfer_contents),
-        "generation_samples": max(2, min(int(cfg.generation_samples), len(ds.train_indices) // 2)),
+        "generation_samples": protocol.generation_sample_count(ds, cfg),
         "eval_settings": eval_settings_key(cfg),
         "styles": list(ds.styles), "actions": list(ds.actions),
         "evaluators": {name: {"val_accuracy": e.meta["val_accuracy"], "train_accuracy": e.meta["train_accuracy"],

@@ -22,16 +22,20 @@ from jaxstyle.training.losses_config import LossConfig
 Batch = dict[str, jax.Array]
 
 
+def _square_partner(batch_size: int, within: tuple[int, int, int, int]) -> jnp.ndarray:
+    """Index of each window's partner, `within` giving the partner's place inside its square of four."""
+    slot = jnp.arange(batch_size)
+    return (slot // 4) * 4 + jnp.asarray(within)[slot % 4]
+
+
 def partner_in_square(batch_size: int) -> jnp.ndarray:
     """For windows laid out as (s,a), (s,a'), (s',a), (s',a') per square: the (s', a) / (s, a) partner."""
-    base = jnp.asarray([2, 3, 0, 1])
-    return (jnp.arange(batch_size) // 4) * 4 + base[jnp.arange(batch_size) % 4]
+    return _square_partner(batch_size, (2, 3, 0, 1))
 
 
 def same_style_partner(batch_size: int) -> jnp.ndarray:
     """For the same square layout: the (s, a') / (s', a') partner, same style and another action."""
-    base = jnp.asarray([1, 0, 3, 2])
-    return (jnp.arange(batch_size) // 4) * 4 + base[jnp.arange(batch_size) % 4]
+    return _square_partner(batch_size, (1, 0, 3, 2))
 
 
 def stylizer_loss(graphdef: nnx.GraphDef, params: nnx.State, batch: Batch, key: jax.Array,
