@@ -43,6 +43,7 @@ LEFT_SHOULDER, RIGHT_SHOULDER = model_index("LeftArm"), model_index("RightArm")
 FOOT_JOINTS = tuple(model_index(n) for n in
                     ("LeftFoot", "LeftToeBase", "RightFoot", "RightToeBase"))
 HEAD = model_index("Head")
+HAND_JOINTS = tuple(model_index(n) for n in ("LeftHand", "RightHand"))
 
 # Left/right mirror pairs of the model skeleton (for augmentation and checks).
 MIRROR = tuple(

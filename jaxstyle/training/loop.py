@@ -20,7 +20,7 @@ import numpy as np
 from absl import logging
 
 from jaxstyle import data
-from jaxstyle.data import augment
+from jaxstyle.data import augment, pairs
 from jaxstyle.data.sampler import BalancedSampler
 from jaxstyle.models import ModelConfig
 from jaxstyle.training import run_files, sharding, state
@@ -29,7 +29,7 @@ from jaxstyle.training.feature_eval import feature_separation
 from jaxstyle.training.logs import quiet_libraries
 from jaxstyle.training.losses_config import LossConfig
 from jaxstyle.training.metrics import MetricsWriter, Progress, format_terms, plot_loss_curves
-from jaxstyle.training.steps import train_step_for
+from jaxstyle.training.steps import cross_partner, train_step_for
 
 
 class TrainingError(RuntimeError):
@@ -118,6 +118,7 @@ def train(config: ml_collections.ConfigDict, workdir: str | pathlib.Path) -> dic
         logging.info("resumed from %s at step %d", ckpt.directory / str(latest), start)
 
     motion = ds.normalized_windows()
+    pair_table = pairs.pair_table(ds) if "stylizer" in branches and loss_cfg.pair else None
     mirrored = ds.normalize(augment.mirror(ds.windows)) if mirror_p > 0 else None
     writer = MetricsWriter(workdir, enabled=jax.process_index() == 0)
     progress = Progress(int(tc.num_steps), start, bool(tc.progress_bar) and jax.process_index() == 0)
@@ -129,12 +130,15 @@ def train(config: ml_collections.ConfigDict, workdir: str | pathlib.Path) -> dic
         with jax.set_mesh(mesh):
             for step in range(start, int(tc.num_steps)):
                 idx = sampler.batch(step)
-                x = motion[idx]
+                x, flip = motion[idx], None
                 if mirrored is not None:
                     flip = augment.mirror_flags(int(config.seed), step, len(idx), mirror_p)
                     x = np.where(flip[:, None, None, None], mirrored[idx], x)
-                batch = sharding.shard_batch({"motion": x, "mask": ds.mask[idx],
-                                              "style": ds.style[idx], "action": ds.action[idx]}, mesh)
+                host = {"motion": x, "mask": ds.mask[idx], "style": ds.style[idx], "action": ds.action[idx]}
+                if pair_table is not None:
+                    host.update(pairs.batch_targets(pair_table, ds, idx, idx[np.asarray(cross_partner(len(idx)))],
+                                                    flip))
+                batch = sharding.shard_batch(host, mesh)
                 values: dict[str, float] = {}
                 for branch in branches:
                     key = jax.random.fold_in(state.branch_key(int(config.seed), branch), step)

@@ -14,6 +14,8 @@ class LossConfig:
     content_con: float = 1.0
     content_pre: float = 0.0
     style_swap: float = 0.0
+    pair: float = 0.0
+    style_cycle: float = 0.0
     velocity: float = 1.0
     gen_recon: float = 1.0
     kl: float = 1e-3

@@ -38,6 +38,11 @@ def same_style_partner(batch_size: int) -> jnp.ndarray:
     return _square_partner(batch_size, (1, 0, 3, 2))
 
 
+def cross_partner(batch_size: int) -> jnp.ndarray:
+    """For the same square layout: the (s', a') / (s, a) partner, other style and other action."""
+    return _square_partner(batch_size, (3, 2, 1, 0))
+
+
 def stylizer_loss(graphdef: nnx.GraphDef, params: nnx.State, batch: Batch, key: jax.Array,
                   cfg: LossConfig) -> tuple[jax.Array, dict[str, jax.Array]]:
     """Total loss and its terms for the stylizer branch."""
@@ -63,12 +68,36 @@ def stylizer_loss(graphdef: nnx.GraphDef, params: nnx.State, batch: Batch, key: 
         swapped = model.inject(cf, code[same_style_partner(x.shape[0])], m)
         terms["style_swap"] = losses.reconstruction(swapped, x, m, cfg.velocity)
         total = total + cfg.style_swap * terms["style_swap"]
+    if cfg.pair or cfg.style_cycle:
+        terms.update(_restyle_terms(model, batch, cf, code, cfg))
+        total = total + cfg.pair * terms.get("pair", 0.0) + cfg.style_cycle * terms.get("style_cycle", 0.0)
     if cfg.content_pre:
         partner = partner_in_square(x.shape[0])
         transferred = model.inject(cf, code[partner], m)
         terms["content_pre"] = losses.content_preservation(model.content_features(transferred, m), cf, m)
         total = total + cfg.content_pre * terms["content_pre"]
     return total, terms
+
+
+def _restyle_terms(model, batch: Batch, cf: jax.Array, code: jax.Array, cfg: LossConfig) -> dict[str, jax.Array]:
+    """Terms on x restyled with the code of its square's other-style, other-action window.
+
+    pair: the restyled window against the same content performed in that style
+    (``batch["target"]``, where ``batch["target_valid"]``). style_cycle: the
+    style code of the restyled window against the reference's code (held fixed),
+    so the result must carry the reference's style as the style extractor sees it.
+    """
+    x, m = batch["motion"], batch["mask"]
+    ref_code = code[cross_partner(x.shape[0])]
+    restyled = model.inject(cf, ref_code, m)
+    terms = {}
+    if cfg.pair:
+        valid = m & batch["target_valid"][:, None]
+        terms["pair"] = losses.reconstruction(restyled, batch["target"], valid, cfg.velocity)
+    if cfg.style_cycle:
+        cycled = model.style_code(model.style_features(restyled, m), m)
+        terms["style_cycle"] = jnp.mean(jnp.square(cycled - jax.lax.stop_gradient(ref_code)))
+    return terms
 
 
 def generator_loss(graphdef: nnx.GraphDef, params: nnx.State, batch: Batch, key: jax.Array,

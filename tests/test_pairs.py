@@ -1,0 +1,154 @@
+"""Paired windows (the same content in another style) and the restyle losses that use them."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from jaxstyle import data
+from jaxstyle.data import DataError, augment, pairs
+from jaxstyle.models import ModelConfig
+from jaxstyle.training import state
+from jaxstyle.training.losses_config import LossConfig
+from jaxstyle.training.steps import cross_partner, partner_in_square, same_style_partner, stylizer_loss
+from tiny import tiny_config
+
+
+@pytest.fixture(scope="module")
+def synthetic(tmp_path_factory):
+    config = tiny_config(tmp_path_factory.mktemp("cache"))
+    return data.load(data.DataSpec.from_config(config), config.cache_dir)
+
+
+def test_content_key_drops_the_style():
+    assert pairs.content_key("old_18_000.bvh") == "18_000.bvh"
+    assert pairs.content_key("synthetic_old_walk_003.bvh") == "walk_003.bvh"
+    with pytest.raises(DataError, match="nostyle.bvh"):
+        pairs.content_key("nostyle.bvh")
+
+
+def test_square_partners_are_the_three_other_cells():
+    # Slots of a square: (s, a), (s, a'), (s', a), (s', a').
+    assert np.asarray(partner_in_square(8)).tolist() == [2, 3, 0, 1, 6, 7, 4, 5]
+    assert np.asarray(same_style_partner(8)).tolist() == [1, 0, 3, 2, 5, 4, 7, 6]
+    assert np.asarray(cross_partner(8)).tolist() == [3, 2, 1, 0, 7, 6, 5, 4]
+
+
+def test_dtw_recovers_a_known_time_warp():
+    rng = np.random.default_rng(0)
+    frames = 60
+    t = np.linspace(0, 4 * np.pi, frames)
+    base = np.zeros((frames, 21, 3), np.float32)
+    base[:, :, 1] = 5.0 + rng.normal(scale=0.1, size=(1, 21))
+    base[:, 0, 2] = np.cumsum(1.0 + 0.5 * np.sin(t))  # the root walks forward at a varying speed
+    for joint in range(1, 21):
+        base[:, joint, 0] = np.sin(t + joint) * (1 + 0.1 * joint)
+        base[:, joint, 2] += base[:, 0, 2]
+    warp = (frames - 1) * (np.linspace(0, 1, 80) ** 1.5)  # b is a slowed-then-hurried copy of a
+    b = data.preprocess.interpolate_frames(base, warp)
+    found = pairs.time_map(base, b)
+    truth = np.interp(np.arange(frames), warp, np.arange(80))
+    assert found.shape == (frames,) and np.all(np.diff(found) >= 0)
+    assert np.abs(found - truth).mean() < 1.5, np.abs(found - truth).mean()
+    assert np.abs(np.linspace(0, 79, frames) - truth).mean() > 4  # a linear map would be far off
+
+
+def test_synthetic_targets_are_the_same_content_in_the_other_style(synthetic):
+    ds = synthetic
+    table = pairs.pair_table(ds)
+    n, s = len(ds.windows), len(ds.styles)
+    assert table.targets.shape == (n, s) + ds.windows.shape[1:] and table.valid.shape == (n, s)
+    assert not table.valid[ds.val_indices].any()  # validation clips never serve as targets
+    train = ds.train_indices
+    assert table.valid[train].all()
+    for w in train[::7]:
+        for style in range(s):
+            clip = ds.window_clip[w]
+            match = [v for v in train if ds.clip_group[ds.window_clip[v]] == ds.clip_group[clip]
+                     and ds.style[v] == style and ds.window_start[v] == ds.window_start[w]]
+            assert len(match) == 1
+            np.testing.assert_array_equal(table.targets[w, style], ds.windows[match[0]])
+
+
+def test_batch_targets_follow_the_reference_style_and_the_mirror(synthetic):
+    ds = synthetic
+    table = pairs.pair_table(ds)
+    idx = ds.train_indices[:4]
+    ref = ds.train_indices[[-1, -2, -3, -4]]
+    flip = np.array([False, True, False, True])
+    out = pairs.batch_targets(table, ds, idx, ref, flip)
+    styles = ds.style[ref]
+    np.testing.assert_allclose(out["target"][0], ds.normalize(table.targets[idx[0], styles[0]]), atol=1e-6)
+    np.testing.assert_allclose(out["target"][1], ds.normalize(augment.mirror(table.targets[idx[1], styles[1]])),
+                               atol=1e-6)
+    np.testing.assert_array_equal(out["target_valid"], table.valid[idx, styles])
+
+
+def test_xia_pairs_are_aligned_training_clips(xia_dir, tmp_path):
+    config = tiny_config(tmp_path)
+    config.dataset, config.data_dir, config.data.fps, config.data.window = "xia", str(xia_dir), 30.0, 32
+    ds = data.load(data.DataSpec.from_config(config), tmp_path)
+    table = pairs.pair_table(ds)
+    train, val = ds.train_indices, ds.val_indices
+    assert not table.valid[val].any()
+    own = table.targets[train, ds.style[train]]
+    np.testing.assert_array_equal(own, ds.windows[train])  # a window's own style is itself
+    # Every training window of a content whose other-style take is in training has that target.
+    names = ds.clip_names
+    walks = [(names.index(f"neutral_01_{take}.bvh"), names.index(f"{style}_01_{take}.bvh"), style)
+             for take in ("000", "001") for style in ("old", "proud", "sexy", "angry")]
+    a, b, style = next((a, b, s) for a, b, s in walks if not ds.clip_is_val[a] and not ds.clip_is_val[b])
+    wa = np.flatnonzero(ds.window_clip == a)
+    assert table.valid[wa, ds.styles.index(style)].all()
+    # The alignment follows the gait: the warped old walk matches the neutral walk's phase
+    # signals better than the same clip stretched linearly.
+    warp = pairs.time_map(ds.clip(a), ds.clip(b))
+    linear = np.linspace(0, len(ds.clip(b)) - 1, len(ds.clip(a)))
+    signal = pairs.phase_signals(ds.clip(a))
+
+    def error(frames):
+        return np.abs(pairs.phase_signals(data.preprocess.interpolate_frames(ds.clip(b), frames)) - signal).mean()
+
+    assert error(warp) < 0.8 * error(linear)
+
+
+def test_pair_table_refuses_unpaired_data(synthetic):
+    class Other:
+        spec = type("Spec", (), {"dataset": "folder"})()
+    with pytest.raises(DataError, match="loss.pair=0"):
+        pairs.pair_table(Other())
+
+
+def _batch(b=8, t=8, seed=0):
+    rng = np.random.default_rng(seed)
+    return {"motion": jnp.asarray(rng.normal(size=(b, t, 21, 3)), jnp.float32),
+            "mask": jnp.ones((b, t), bool),
+            "style": jnp.asarray([0, 0, 1, 1] * (b // 4), jnp.int32),
+            "action": jnp.asarray([0, 1, 0, 1] * (b // 4), jnp.int32),
+            "target": jnp.asarray(rng.normal(size=(b, t, 21, 3)), jnp.float32),
+            "target_valid": jnp.asarray([True, False] * (b // 2))}
+
+
+def test_pair_term_is_the_restyled_window_against_its_valid_targets():
+    cfg = ModelConfig(frames=8, dim=16, depth=1, heads=2, latent_dim=8)
+    graphdef, params = state.create("stylizer", cfg, 0)
+    batch = _batch()
+    loss_cfg = LossConfig(pair=1.0, style_cycle=1.0, velocity=0.0)
+    total, terms = stylizer_loss(graphdef, params, batch, jax.random.key(0), loss_cfg)
+    from flax import nnx
+    model = nnx.merge(graphdef, params)
+    x, m = batch["motion"], batch["mask"]
+    code = model.style_code(model.style_features(x, m), m)
+    restyled = model.inject(model.content_features(x, m), code[np.asarray(cross_partner(8))], m)
+    valid = np.asarray(batch["target_valid"])
+    expected = np.mean(np.square(np.asarray(restyled)[valid] - np.asarray(batch["target"])[valid]))
+    np.testing.assert_allclose(float(terms["pair"]), expected, rtol=1e-5)
+    cycled = model.style_code(model.style_features(restyled, m), m)
+    np.testing.assert_allclose(float(terms["style_cycle"]),
+                               np.mean(np.square(np.asarray(cycled) - np.asarray(code[np.asarray(cross_partner(8))]))),
+                               rtol=1e-5)
+    # No valid target: the pair term is zero and so is its gradient.
+    none = {**batch, "target_valid": jnp.zeros(8, bool)}
+    grads = jax.grad(lambda p: stylizer_loss(graphdef, p, none, jax.random.key(0),
+                                             LossConfig(recon=0.0, style_con=0.0, content_con=0.0, pair=1.0))[0])(params)
+    assert all(float(jnp.abs(g).max()) == 0.0 for g in jax.tree.leaves(grads))
