@@ -90,9 +90,26 @@ class Run:
 
     # -- jitted calls (compiled once per shape) --------------------------------
 
-    def style_code(self, style: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
-        """Per-joint style codes [B, J, D] of standardised reference windows [B, T, J, 3]."""
+    @property
+    def label_conditioned(self) -> bool:
+        """Whether the stylizer takes a style label instead of a reference (model.style_source "label")."""
+        return self.config.model.get("style_source", "reference") == "label"
+
+    def style_code(self, style: np.ndarray, mask: np.ndarray | None = None,
+                   labels: np.ndarray | None = None) -> np.ndarray:
+        """Per-joint style codes [B, J, D] of standardised reference windows [B, T, J, 3].
+
+        A label-conditioned stylizer ignores the windows and returns the learned
+        codes of the references' style `labels` [B].
+        """
         self.require("stylizer")
+        if self.label_conditioned:
+            if labels is None:
+                raise RunError(f"{self.workdir}: this stylizer is conditioned on style labels "
+                               "(model.style_source='label', the supervised bound); it cannot take its "
+                               "style from a reference clip")
+            table = np.asarray(jax.device_get(self.params["stylizer"]["style_table"][...]))
+            return table[np.asarray(labels, np.int32)]
         return np.asarray(_style_code_fn(self.graphdefs["stylizer"])(self.params["stylizer"], style,
                                                                      _mask(mask, style)))
 

@@ -152,3 +152,19 @@ def test_pair_term_is_the_restyled_window_against_its_valid_targets():
     grads = jax.grad(lambda p: stylizer_loss(graphdef, p, none, jax.random.key(0),
                                              LossConfig(recon=0.0, style_con=0.0, content_con=0.0, pair=1.0))[0])(params)
     assert all(float(jnp.abs(g).max()) == 0.0 for g in jax.tree.leaves(grads))
+
+
+def test_label_conditioned_stylizer_takes_its_code_from_the_style_label():
+    cfg = ModelConfig(frames=8, dim=16, depth=1, heads=2, latent_dim=8, style_source="label")
+    graphdef, params = state.create("stylizer", cfg, 0)
+    from flax import nnx
+    model = nnx.merge(graphdef, params)
+    assert model.label_conditioned and model.style_table[...].shape == (8, 21, 16)
+    batch = _batch()
+    x, m = batch["motion"], batch["mask"]
+    _, terms = stylizer_loss(graphdef, params, batch, jax.random.key(0), LossConfig(pair=1.0, velocity=0.0))
+    code = model.style_table[...][batch["style"]]
+    expected = np.mean(np.square(np.asarray(model.inject(model.content_features(x, m), code, m)) - np.asarray(x)))
+    np.testing.assert_allclose(float(terms["recon"]), expected, rtol=1e-5)
+    with pytest.raises(ValueError, match="style_source"):
+        ModelConfig(style_source="clip")

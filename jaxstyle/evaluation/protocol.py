@@ -66,7 +66,7 @@ def _stylize(ctx: Context, content_idx: np.ndarray, ref_idx: np.ndarray) -> np.n
     run, ds = ctx.run, ctx.ds
     contents, c_of = np.unique(content_idx, return_inverse=True)
     refs, r_of = np.unique(ref_idx, return_inverse=True)
-    code = chunked(run.style_code, ctx.motion(refs), ds.mask[refs])
+    code = chunked(run.style_code, ctx.motion(refs), ds.mask[refs], ds.style[refs])
     cf = chunked(run.content_features, ctx.motion(contents), ds.mask[contents])
     return chunked(lambda c, r, m: run.inject_features(cf[c], code[r], m), c_of, r_of, ds.mask[content_idx])
 
@@ -91,7 +91,7 @@ def generation_replication(ctx: Context, r: int) -> dict[str, dict[str, float]]:
     if run.has("stylizer"):
         by_style = _by_label(ds.style, train)
         refs = np.asarray([rng.choice(by_style[int(s)]) for s in styles])
-        code = chunked(run.style_code, ctx.motion(refs), ds.mask[refs])
+        code = chunked(run.style_code, ctx.motion(refs), ds.mask[refs], ds.style[refs])
         motion = chunked(run.inject, motion, code, mask)
     gru_key = jax.random.fold_in(key, 1)
     f_gen, lg_gen = ctx.predict("gru_action", motion, lengths, gru_key)

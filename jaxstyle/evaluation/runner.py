@@ -122,7 +122,8 @@ def _examples(ctx: protocol.Context, path: pathlib.Path, count: int) -> None:
     content, ref, target = protocol.transfer_pairs(ds, rng, max(count, 1))
     pick = rng.choice(len(content), size=min(count, len(content)), replace=False)
     content, ref, target = content[pick], ref[pick], target[pick]
-    out = run.denormalize(run.stylize(ctx.motion(content), ds.mask[content], ctx.motion(ref), ds.mask[ref]))
+    code = run.style_code(ctx.motion(ref), ds.mask[ref], ds.style[ref])
+    out = run.denormalize(run.inject(ctx.motion(content), code, ds.mask[content]))
     rows, titles = [], []
     for k in range(len(content)):
         n = int(ds.lengths[content[k]])

@@ -6,6 +6,7 @@ import dataclasses
 from typing import Any
 
 BLOCK_SETS = ("both", "spatial", "temporal")
+STYLE_SOURCES = ("reference", "label")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -21,12 +22,17 @@ class ModelConfig:
     latent_dim: int = 64
     decoder_bases: int = 16
     num_actions: int = 6
+    num_styles: int = 8
     blocks: str = "both"
     layer_norm: bool = True
     projection_head: bool = True
     content_residual: bool = False
+    style_source: str = "reference"
 
     def __post_init__(self):
+        if self.style_source not in STYLE_SOURCES:
+            raise ValueError(f"model.style_source must be one of {', '.join(STYLE_SOURCES)}, "
+                             f"got {self.style_source!r}")
         if self.blocks not in BLOCK_SETS:
             raise ValueError(f"model.blocks must be one of {', '.join(BLOCK_SETS)}, got {self.blocks!r}")
         if self.dim % self.heads:

@@ -33,6 +33,18 @@ class Stylizer(nnx.Module):
         # Projection heads of the two contrastive losses (Khosla et al. 2020 use one too).
         self.style_head = ProjectionHead(cfg.dim, rngs=rngs) if cfg.projection_head else None
         self.content_head = ProjectionHead(cfg.dim, rngs=rngs) if cfg.projection_head else None
+        # style_source "label": a learned per-joint code per style label replaces the reference's
+        # code (the supervised bound of the tables: content + target style label -> result).
+        self.style_table = (nnx.Param(0.02 * jax.random.normal(rngs.params(), (cfg.num_styles, cfg.joints, cfg.dim)))
+                            if cfg.style_source == "label" else None)
+
+    @property
+    def label_conditioned(self) -> bool:
+        return self.style_table is not None
+
+    def label_code(self, labels: jax.Array) -> jax.Array:
+        """The learned style codes [B, J, D] of style labels [B] (label-conditioned stylizers only)."""
+        return self.style_table[...][labels]
 
     def style_features(self, x: jax.Array, mask: jax.Array | None = None) -> jax.Array:
         """SF [B, T, J, D] of reference motions [B, T, J, 3]."""

@@ -51,7 +51,7 @@ def stylizer_loss(graphdef: nnx.GraphDef, params: nnx.State, batch: Batch, key: 
     x, m = batch["motion"], batch["mask"]
     sf = model.style_features(x, m)
     cf = model.content_features(x, m)
-    code = model.style_code(sf, m)
+    code = model.label_code(batch["style"]) if model.label_conditioned else model.style_code(sf, m)
     terms = {"recon": losses.reconstruction(model.inject(cf, code, m), x, m, cfg.velocity)}
     total = cfg.recon * terms["recon"]
     if cfg.style_con:
