@@ -145,3 +145,25 @@ def test_temporal_embedding_rejects_long_clips():
     emb = nn.TemporalEmbedding(4, D, rngs=nnx.Rngs(0))
     with pytest.raises(ValueError, match="longer than the model's window of 4"):
         emb(_x())
+
+
+@pytest.mark.parametrize("axis", [TIME, JOINTS])
+def test_residual_dynamic_adain_edits_the_content_statistics_instead_of_replacing_them(axis):
+    """The paper's AdaIN forgets the content's mean along the axis; the residual form keeps it."""
+    x, m = _x(), _mask()
+    style = _x(5, (B, J, D))
+    offset = _x(6, (B, 1, 1, D)) if axis == TIME else _x(6, (B, T, 1, D))
+    paper = nn.DynamicAdaIN(D, axis, rngs=nnx.Rngs(0))
+    residual = nn.DynamicAdaIN(D, axis, residual=True, rngs=nnx.Rngs(0))
+    valid = [(b, n) for b, n in enumerate((8, 5, 3))]
+    # A content offset constant along the axis: gone from the paper's output, kept by the residual one.
+    for b, n in valid:
+        np.testing.assert_allclose(paper(x + offset, style, m)[b, :n], paper(x, style, m)[b, :n], atol=2e-3)
+        np.testing.assert_allclose(residual(x + offset, style, m)[b, :n],
+                                   residual(x, style, m)[b, :n] + offset[b, 0 if axis == TIME else slice(0, n)],
+                                   atol=2e-3)
+    # The residual form is x + gate * (gamma * (x - mean) + beta).
+    gamma, beta = jnp.split(residual.to_gamma_beta(style)[:, None], 2, axis=-1)
+    gate = jax.nn.sigmoid(residual.gate_content(nn.instance_norm(x, axis, m)) + residual.gate_style(style)[:, None])
+    mean, _ = nn.instance_norm_moments(x, axis, m)
+    np.testing.assert_allclose(residual(x, style, m), x + gate * (gamma * (x - mean) + beta), rtol=1e-5, atol=1e-5)

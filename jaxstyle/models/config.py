@@ -7,6 +7,7 @@ from typing import Any
 
 BLOCK_SETS = ("both", "spatial", "temporal")
 STYLE_SOURCES = ("reference", "label")
+INJECTIONS = ("adain", "residual")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -28,11 +29,14 @@ class ModelConfig:
     projection_head: bool = True
     content_residual: bool = False
     style_source: str = "reference"
+    injection: str = "adain"
 
     def __post_init__(self):
         if self.style_source not in STYLE_SOURCES:
             raise ValueError(f"model.style_source must be one of {', '.join(STYLE_SOURCES)}, "
                              f"got {self.style_source!r}")
+        if self.injection not in INJECTIONS:
+            raise ValueError(f"model.injection must be one of {', '.join(INJECTIONS)}, got {self.injection!r}")
         if self.blocks not in BLOCK_SETS:
             raise ValueError(f"model.blocks must be one of {', '.join(BLOCK_SETS)}, got {self.blocks!r}")
         if self.dim % self.heads:

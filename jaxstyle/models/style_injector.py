@@ -14,11 +14,12 @@ class StyleInjector(nnx.Module):
 
     def __init__(self, cfg: ModelConfig, *, rngs: nnx.Rngs):
         blocks = []
+        residual = cfg.injection == "residual"
         for _ in range(cfg.depth):
             if cfg.temporal:
-                blocks.append(TADA(cfg.dim, cfg.heads, cfg.mlp_ratio, cfg.frames, rngs=rngs))
+                blocks.append(TADA(cfg.dim, cfg.heads, cfg.mlp_ratio, cfg.frames, residual=residual, rngs=rngs))
             if cfg.spatial:
-                blocks.append(SADA(cfg.dim, cfg.heads, cfg.mlp_ratio, rngs=rngs))
+                blocks.append(SADA(cfg.dim, cfg.heads, cfg.mlp_ratio, residual=residual, rngs=rngs))
         self.blocks = nnx.List(blocks)
         self.out = nnx.Linear(cfg.dim, 3, rngs=rngs)
 

@@ -8,6 +8,7 @@ from jaxstyle.nn.adain import adain  # noqa: F401
 from jaxstyle.nn.attention import MultiHeadAttention  # noqa: F401
 from jaxstyle.nn.embedding import JointEmbedding, TemporalEmbedding  # noqa: F401
 from jaxstyle.nn.instance_norm import instance_norm  # noqa: F401
+from jaxstyle.nn.instance_norm import moments as instance_norm_moments  # noqa: F401
 from jaxstyle.nn.dynamic_adain import DynamicAdaIN  # noqa: F401
 from jaxstyle.nn.mlp import MLP  # noqa: F401
 from jaxstyle.nn.sa import SA  # noqa: F401

@@ -7,7 +7,7 @@ import jax.numpy as jnp
 from flax import nnx
 
 from jaxstyle.nn.adain import adain
-from jaxstyle.nn.instance_norm import instance_norm
+from jaxstyle.nn.instance_norm import instance_norm, moments
 
 
 class DynamicAdaIN(nnx.Module):
@@ -16,10 +16,18 @@ class DynamicAdaIN(nnx.Module):
     n = IN(x) over `axis`; (gamma, beta) = Linear(style); g = sigmoid(W n + U style) in (0, 1);
     out = n * (1 + g * gamma) + g * beta. The gate g depends on each frame and
     joint, so the style is injected more strongly where the content calls for it.
+
+    With `residual`, the content keeps its own statistics and the style edits
+    them: out = x + g * (gamma * (x - mean) + beta), mean over `axis`. The
+    paper's form replaces the content's mean and spread along `axis` (over time:
+    each joint's mean posture) with the style's; the residual form scales the
+    content's deviations by 1 + g * gamma and shifts them by g * beta, so a
+    punch's guard survives a walk reference.
     """
 
-    def __init__(self, dim: int, axis: int, *, rngs: nnx.Rngs):
+    def __init__(self, dim: int, axis: int, *, residual: bool = False, rngs: nnx.Rngs):
         self.axis = axis
+        self.residual = residual
         self.to_gamma_beta = nnx.Linear(dim, 2 * dim, rngs=rngs)
         self.gate_content = nnx.Linear(dim, dim, rngs=rngs)
         self.gate_style = nnx.Linear(dim, dim, use_bias=False, rngs=rngs)
@@ -28,4 +36,7 @@ class DynamicAdaIN(nnx.Module):
         gamma, beta = jnp.split(self.to_gamma_beta(style)[:, None], 2, axis=-1)  # [B, 1, J, D] each
         gate = jax.nn.sigmoid(self.gate_content(instance_norm(x, self.axis, mask))
                               + self.gate_style(style)[:, None])
+        if self.residual:
+            mean, _ = moments(x, self.axis, mask)
+            return x + gate * (gamma * (x - mean) + beta)
         return adain(x, 1.0 + gate * gamma, gate * beta, self.axis, mask)

@@ -14,8 +14,8 @@ from jaxstyle.nn.mlp import MLP
 class SADA(nnx.Module):
     """h = DynamicAdaIN_joints(x, style); h + SpatialAttention(h); + MLP. [B, T, J, D] -> same."""
 
-    def __init__(self, dim: int, heads: int, mlp_ratio: int, *, rngs: nnx.Rngs):
-        self.adain = DynamicAdaIN(dim, JOINTS, rngs=rngs)
+    def __init__(self, dim: int, heads: int, mlp_ratio: int, *, residual: bool = False, rngs: nnx.Rngs):
+        self.adain = DynamicAdaIN(dim, JOINTS, residual=residual, rngs=rngs)
         self.attn = MultiHeadAttention(dim, heads, rngs=rngs)
         self.mlp = MLP(dim, mlp_ratio, rngs=rngs)
 

@@ -15,9 +15,10 @@ from jaxstyle.nn.mlp import MLP
 class TADA(nnx.Module):
     """+ pos; h = DynamicAdaIN_time(x, style); h + TemporalAttention(h); + MLP. [B, T, J, D] -> same."""
 
-    def __init__(self, dim: int, heads: int, mlp_ratio: int, frames: int, *, rngs: nnx.Rngs):
+    def __init__(self, dim: int, heads: int, mlp_ratio: int, frames: int, *, residual: bool = False,
+                 rngs: nnx.Rngs):
         self.pos = TemporalEmbedding(frames, dim, rngs=rngs)
-        self.adain = DynamicAdaIN(dim, TIME, rngs=rngs)
+        self.adain = DynamicAdaIN(dim, TIME, residual=residual, rngs=rngs)
         self.attn = MultiHeadAttention(dim, heads, rngs=rngs)
         self.mlp = MLP(dim, mlp_ratio, rngs=rngs)
 
