@@ -55,6 +55,7 @@ def base_config() -> ml_collections.ConfigDict:
     c.loss.style_swap = 0.0      # not in the paper: rebuild x from a same-style, other-action window's style code
     c.loss.pair = 0.0            # not in the paper: restyled window vs the same content in the reference's style
     c.loss.style_cycle = 0.0     # not in the paper: style code of the restyled window vs the reference's code
+    c.loss.file_units = 0.0      # not in the paper: 1 = stylizer position errors weighed as in file units
     c.loss.velocity = 1.0        # weight of the velocity term inside both reconstruction losses
     c.loss.gen_recon = 1.0       # generator reconstruction
     c.loss.kl = 1e-2             # generator KL weight

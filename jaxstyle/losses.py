@@ -47,8 +47,13 @@ def masked_mse(prediction: jax.Array, target: jax.Array, mask: jax.Array) -> jax
 
 
 def reconstruction(prediction: jax.Array, target: jax.Array, mask: jax.Array,
-                   velocity_weight: float = 0.0) -> jax.Array:
-    """Masked MSE of positions [B, T, J, 3], plus `velocity_weight` x the MSE of frame-to-frame differences."""
+                   velocity_weight: float = 0.0, scale: jax.Array | None = None) -> jax.Array:
+    """Masked MSE of positions [B, T, J, 3], plus `velocity_weight` x the MSE of frame-to-frame differences.
+
+    `scale` [J, 3] weighs each coordinate's error (both terms) before squaring.
+    """
+    if scale is not None:
+        prediction, target = prediction * scale, target * scale
     loss = masked_mse(prediction, target, mask)
     if velocity_weight:
         vmask = mask[:, 1:] & mask[:, :-1]

@@ -84,3 +84,27 @@ def test_kl_divergence():
     np.testing.assert_allclose(losses.kl_divergence(jnp.zeros((3, 4)), jnp.zeros((3, 4))), 0.0, atol=1e-7)
     mean = jnp.ones((2, 4))
     np.testing.assert_allclose(losses.kl_divergence(mean, jnp.zeros((2, 4))), 2.0, rtol=1e-6)
+
+
+def test_reconstruction_in_file_units_weighs_each_coordinate_by_its_std():
+    from jaxstyle.config import base_config
+    from jaxstyle.training.losses_config import LossConfig
+
+    std = np.ones((2, 3), np.float32)
+    std[0] = 10.0  # the root's trajectory spreads ten times more than the other joint
+    config = base_config()
+    assert LossConfig.from_config(config, std).position_scale(2) is None  # off by default
+    config.loss.file_units = 1.0
+    cfg = LossConfig.from_config(config, std)
+    scale = cfg.position_scale(2)
+    np.testing.assert_allclose(scale[0] / scale[1], 10.0, rtol=1e-6)
+    np.testing.assert_allclose(np.mean(scale ** 2), 1.0, rtol=1e-6)  # same overall size as plain units
+    x = jnp.zeros((1, 4, 2, 3))
+    mask = jnp.ones((1, 4), bool)
+    root_off, joint_off = x.at[:, :, 0].set(0.1), x.at[:, :, 1].set(0.1)
+    plain = [float(losses.reconstruction(y, x, mask)) for y in (root_off, joint_off)]
+    weighted = [float(losses.reconstruction(y, x, mask, scale=jnp.asarray(scale))) for y in (root_off, joint_off)]
+    np.testing.assert_allclose(plain[0], plain[1], rtol=1e-6)
+    np.testing.assert_allclose(weighted[0] / weighted[1], 100.0, rtol=1e-4)
+    with pytest.raises(ValueError, match="standard deviations"):
+        LossConfig.from_config(config).position_scale(2)

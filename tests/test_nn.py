@@ -166,4 +166,4 @@ def test_residual_dynamic_adain_edits_the_content_statistics_instead_of_replacin
     gamma, beta = jnp.split(residual.to_gamma_beta(style)[:, None], 2, axis=-1)
     gate = jax.nn.sigmoid(residual.gate_content(nn.instance_norm(x, axis, m)) + residual.gate_style(style)[:, None])
     mean, _ = nn.instance_norm_moments(x, axis, m)
-    np.testing.assert_allclose(residual(x, style, m), x + gate * (gamma * (x - mean) + beta), rtol=1e-5, atol=1e-5)
+    np.testing.assert_allclose(residual(x, style, m), x + gate * (jnp.tanh(gamma) * (x - mean) + beta), rtol=1e-5, atol=1e-5)

@@ -18,11 +18,11 @@ class DynamicAdaIN(nnx.Module):
     joint, so the style is injected more strongly where the content calls for it.
 
     With `residual`, the content keeps its own statistics and the style edits
-    them: out = x + g * (gamma * (x - mean) + beta), mean over `axis`. The
-    paper's form replaces the content's mean and spread along `axis` (over time:
-    each joint's mean posture) with the style's; the residual form scales the
-    content's deviations by 1 + g * gamma and shifts them by g * beta, so a
-    punch's guard survives a walk reference.
+    them: out = x + g * (tanh(gamma) * (x - mean) + beta), mean over `axis`.
+    The paper's form replaces the content's mean and spread along `axis` (over
+    time: each joint's mean posture) with the style's; the residual form scales
+    the content's deviations by 1 + g * tanh(gamma), between 0 and 2, and
+    shifts them by g * beta, so a punch's guard survives a walk reference.
     """
 
     def __init__(self, dim: int, axis: int, *, residual: bool = False, rngs: nnx.Rngs):
@@ -38,5 +38,19 @@ class DynamicAdaIN(nnx.Module):
                               + self.gate_style(style)[:, None])
         if self.residual:
             mean, _ = moments(x, self.axis, mask)
-            return x + gate * (gamma * (x - mean) + beta)
+            return x + gate * (jnp.tanh(gamma) * (x - mean) + beta)
         return adain(x, 1.0 + gate * gamma, gate * beta, self.axis, mask)
+
+
+class PreNorms(nnx.Module):
+    """The two LayerNorms before attention and MLP of a residual injection block (identity otherwise)."""
+
+    def __init__(self, dim: int, enabled: bool, *, rngs: nnx.Rngs):
+        self.norm1 = nnx.LayerNorm(dim, rngs=rngs) if enabled else None
+        self.norm2 = nnx.LayerNorm(dim, rngs=rngs) if enabled else None
+
+    def first(self, x: jax.Array) -> jax.Array:
+        return self.norm1(x) if self.norm1 is not None else x
+
+    def second(self, x: jax.Array) -> jax.Array:
+        return self.norm2(x) if self.norm2 is not None else x

@@ -83,8 +83,8 @@ def train(config: ml_collections.ConfigDict, workdir: str | pathlib.Path) -> dic
     mirror_p = float(tc.mirror)
     augment.mirror_flags(int(config.seed), 0, 1, mirror_p)  # rejects a bad probability before any work
     model_cfg = ModelConfig.from_config(config)
-    loss_cfg = LossConfig.from_config(config)
     ds = load_data(config)
+    loss_cfg = LossConfig.from_config(config, ds.std)
     logging.info("data: %s%s, %d training and %d validation windows (cache %s)", ds.spec.dataset,
                  " (SYNTHETIC)" if ds.spec.dataset == "synthetic" else "", len(ds.train_indices),
                  len(ds.val_indices), "hit" if ds.cache_hit else f"built in {ds.entry}")

@@ -52,7 +52,8 @@ def stylizer_loss(graphdef: nnx.GraphDef, params: nnx.State, batch: Batch, key: 
     sf = model.style_features(x, m)
     cf = model.content_features(x, m)
     code = model.label_code(batch["style"]) if model.label_conditioned else model.style_code(sf, m)
-    terms = {"recon": losses.reconstruction(model.inject(cf, code, m), x, m, cfg.velocity)}
+    scale = cfg.position_scale(x.shape[2])
+    terms = {"recon": losses.reconstruction(model.inject(cf, code, m), x, m, cfg.velocity, scale)}
     total = cfg.recon * terms["recon"]
     if cfg.style_con:
         terms["style_con"] = losses.supervised_contrastive(model.style_embedding(sf, m), batch["style"],
@@ -66,7 +67,7 @@ def stylizer_loss(graphdef: nnx.GraphDef, params: nnx.State, batch: Batch, key: 
         # The style code of a same-style window of another action must rebuild x as well as x's own
         # code does: the code may carry style, but not the action or the posture of its window.
         swapped = model.inject(cf, code[same_style_partner(x.shape[0])], m)
-        terms["style_swap"] = losses.reconstruction(swapped, x, m, cfg.velocity)
+        terms["style_swap"] = losses.reconstruction(swapped, x, m, cfg.velocity, scale)
         total = total + cfg.style_swap * terms["style_swap"]
     if cfg.pair or cfg.style_cycle:
         terms.update(_restyle_terms(model, batch, cf, code, cfg))
@@ -93,7 +94,8 @@ def _restyle_terms(model, batch: Batch, cf: jax.Array, code: jax.Array, cfg: Los
     terms = {}
     if cfg.pair:
         valid = m & batch["target_valid"][:, None]
-        terms["pair"] = losses.reconstruction(restyled, batch["target"], valid, cfg.velocity)
+        terms["pair"] = losses.reconstruction(restyled, batch["target"], valid, cfg.velocity,
+                                              cfg.position_scale(x.shape[2]))
     if cfg.style_cycle:
         cycled = model.style_code(model.style_features(restyled, m), m)
         terms["style_cycle"] = jnp.mean(jnp.square(cycled - jax.lax.stop_gradient(ref_code)))
