@@ -44,6 +44,7 @@ def base_config() -> ml_collections.ConfigDict:
     c.model.projection_head = True  # MLP head before each contrastive loss (as in Khosla et al.)
     c.model.content_residual = False  # SAIN/TAIN: keep the un-normalised stream (IN only before attention/MLP)
     c.model.injection = "adain"  # "residual": TADA/SADA edit the content's statistics instead of replacing them
+    c.model.output_residual = False  # the stylizer outputs content + a learned change (CF carries the content)
     c.model.style_source = "reference"  # "label": a learned code per style label (the supervised bound)
 
     c.loss = ml_collections.ConfigDict()

@@ -216,7 +216,8 @@ def _features_fn(graphdef):
     @jax.jit
     def fn(params, x, m):
         model = nnx.merge(graphdef, params, copy=True)
-        return model.pooled(model.style_features(x, m), m), model.pooled(model.content_features(x, m), m)
+        return (model.pooled(model.style_features(x, m), m),
+                model.pooled(model.content_channels(model.content_features(x, m)), m))
     return fn
 
 

@@ -168,3 +168,23 @@ def test_label_conditioned_stylizer_takes_its_code_from_the_style_label():
     np.testing.assert_allclose(float(terms["recon"]), expected, rtol=1e-5)
     with pytest.raises(ValueError, match="style_source"):
         ModelConfig(style_source="clip")
+
+
+def test_output_residual_stylizer_starts_from_the_content():
+    cfg = ModelConfig(frames=8, dim=16, depth=1, heads=2, latent_dim=8, output_residual=True,
+                      content_residual=True, injection="residual")
+    graphdef, params = state.create("stylizer", cfg, 0)
+    from flax import nnx
+    model = nnx.merge(graphdef, params)
+    batch = _batch()
+    x, m = batch["motion"], batch["mask"]
+    cf = model.content_features(x, m)
+    assert cf.shape == x.shape[:3] + (16 + 3,) and model.content_channels(cf).shape == x.shape[:3] + (16,)
+    code = model.style_code(model.style_features(x, m), m)
+    change = model.inject(cf, code, m) - x
+    assert float(jnp.abs(change).mean()) > 1e-3  # the injector adds a learned change ...
+    model.style_injector.out.kernel[...] = jnp.zeros_like(model.style_injector.out.kernel[...])
+    model.style_injector.out.bias[...] = jnp.zeros_like(model.style_injector.out.bias[...])
+    np.testing.assert_allclose(model.inject(cf, code[::-1], m), x, atol=1e-6)  # ... to the content itself
+    _, terms = stylizer_loss(graphdef, params, batch, jax.random.key(0), LossConfig(content_pre=1.0, pair=1.0))
+    assert all(np.isfinite(float(v)) for v in terms.values())

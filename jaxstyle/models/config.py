@@ -30,6 +30,7 @@ class ModelConfig:
     content_residual: bool = False
     style_source: str = "reference"
     injection: str = "adain"
+    output_residual: bool = False
 
     def __post_init__(self):
         if self.style_source not in STYLE_SOURCES:

@@ -22,9 +22,12 @@ class StyleInjector(nnx.Module):
                 blocks.append(SADA(cfg.dim, cfg.heads, cfg.mlp_ratio, residual=residual, rngs=rngs))
         self.blocks = nnx.List(blocks)
         self.out = nnx.Linear(cfg.dim, 3, rngs=rngs)
+        self.output_residual = cfg.output_residual
 
     def __call__(self, content: jax.Array, style: jax.Array, mask: jax.Array | None = None) -> jax.Array:
-        h = content
+        """With output_residual, `content` is [B, T, J, D + 3]: CF and the content's positions, to which
+        the injector's output is added (the stylizer predicts a change of the content)."""
+        h, base = (content[..., :-3], content[..., -3:]) if self.output_residual else (content, None)
         for block in self.blocks:
             h = block(h, style, mask)
-        return self.out(h)
+        return self.out(h) if base is None else base + self.out(h)

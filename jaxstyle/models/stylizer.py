@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import jax
+import jax.numpy as jnp
 from flax import nnx
 
 from jaxstyle.models.config import ModelConfig
@@ -30,6 +31,7 @@ class Stylizer(nnx.Module):
         self.style_extractor = StyleExtractor(cfg, rngs=rngs)
         self.content_extractor = ContentExtractor(cfg, rngs=rngs)
         self.style_injector = StyleInjector(cfg, rngs=rngs)
+        self.output_residual = cfg.output_residual
         # Projection heads of the two contrastive losses (Khosla et al. 2020 use one too).
         self.style_head = ProjectionHead(cfg.dim, rngs=rngs) if cfg.projection_head else None
         self.content_head = ProjectionHead(cfg.dim, rngs=rngs) if cfg.projection_head else None
@@ -51,8 +53,17 @@ class Stylizer(nnx.Module):
         return self.style_extractor(x, mask)
 
     def content_features(self, x: jax.Array, mask: jax.Array | None = None) -> jax.Array:
-        """CF [B, T, J, D] of content motions [B, T, J, 3]."""
-        return self.content_extractor(x, mask)
+        """CF [B, T, J, D] of content motions [B, T, J, 3], as the injector takes it.
+
+        With model.output_residual, CF also carries the content itself in 3 more
+        channels ([B, T, J, D + 3]): the injector outputs content + a change.
+        """
+        cf = self.content_extractor(x, mask)
+        return jnp.concatenate([cf, x], axis=-1) if self.output_residual else cf
+
+    def content_channels(self, cf: jax.Array) -> jax.Array:
+        """The learned part [B, T, J, D] of CF (without the carried content of output_residual)."""
+        return cf[..., :-3] if self.output_residual else cf
 
     @staticmethod
     def style_code(sf: jax.Array, mask: jax.Array | None = None) -> jax.Array:
@@ -71,7 +82,7 @@ class Stylizer(nnx.Module):
 
     def content_embedding(self, cf: jax.Array, mask: jax.Array | None = None) -> jax.Array:
         """What the content contrastive loss compares: pooled CF [B, D], through the projection head if any."""
-        pooled = self.pooled(cf, mask)
+        pooled = self.pooled(self.content_channels(cf), mask)
         return self.content_head(pooled) if self.content_head is not None else pooled
 
     def inject(self, cf: jax.Array, style_code: jax.Array, mask: jax.Array | None = None) -> jax.Array:

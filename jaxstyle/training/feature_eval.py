@@ -24,7 +24,7 @@ def _features_fn(graphdef: nnx.GraphDef):
     def features(params, x, m):
         model = nnx.merge(graphdef, params, copy=True)
         sf = losses.l2_normalize(model.pooled(model.style_features(x, m), m))
-        cf = losses.l2_normalize(model.pooled(model.content_features(x, m), m))
+        cf = losses.l2_normalize(model.pooled(model.content_channels(model.content_features(x, m)), m))
         return sf, cf
     return features
 

@@ -75,7 +75,8 @@ def stylizer_loss(graphdef: nnx.GraphDef, params: nnx.State, batch: Batch, key: 
     if cfg.content_pre:
         partner = partner_in_square(x.shape[0])
         transferred = model.inject(cf, code[partner], m)
-        terms["content_pre"] = losses.content_preservation(model.content_features(transferred, m), cf, m)
+        terms["content_pre"] = losses.content_preservation(
+            model.content_channels(model.content_features(transferred, m)), model.content_channels(cf), m)
         total = total + cfg.content_pre * terms["content_pre"]
     return total, terms
 

@@ -1,0 +1,61 @@
+"""The restyling model (not the paper's): transfers the reference's style and keeps the content's action.
+
+    python train.py --config configs/disentangle.py --config.data_dir=../shared/data/xia   # Xia, both branches
+    python train.py --config configs/disentangle.py:synthetic                             # synthetic, stylizer only
+    python train.py --config configs/disentangle.py:unpaired                              # synthetic, no pair loss
+    python train.py --config configs/disentangle.py:bound                                 # synthetic supervised bound
+
+Default workdirs: runs/disentangle[-<arg>]. Then: python eval.py --ckpt runs/disentangle
+
+What it changes against the paper's model (configs/xia.py, configs/ablation.py:full):
+  model.content_residual  the content extractor keeps the un-normalised stream, so each joint's mean
+                          posture (a punch's guard) and the clip's amplitudes reach the content features;
+  model.injection         "residual": TADA/SADA scale and shift the content's own statistics instead
+                          of replacing them with the reference's (the paper's AdaIN puts the
+                          reference's mean posture in place of the content's);
+  loss.pair               the content restyled with a reference of another style and action must
+                          match the same content performed in that style (synthetic: the exact
+                          rendering; Xia: the same content index and take in the other style,
+                          aligned by dynamic time warping; see jaxstyle/data/pairs.py);
+  loss.style_cycle        the style code of the result must match the reference's code;
+  loss.style_swap         a same-style window of another action must rebuild the content as well as
+                          its own code does (the code may not carry the action);
+  loss.file_units         position errors weighed as in file units (the root's drift counts fully).
+The bound (synthetic only) replaces the reference by a learned code per style label and trains on
+the exact pairs alone: how well content + target style label -> true rendering can be learned here.
+"""
+
+import importlib.util
+import pathlib
+
+RESTYLE = dict(
+    model=dict(content_residual=True, injection="residual"),
+    loss=dict(pair=1.0, style_cycle=1.0, style_swap=1.0, file_units=1.0),
+)
+VARIANTS = {
+    "xia": ("xia.py", RESTYLE, True),
+    "synthetic": ("quickstart.py", RESTYLE, False),
+    "unpaired": ("quickstart.py", dict(model=RESTYLE["model"], loss={**RESTYLE["loss"], "pair": 0.0}), False),
+    "bound": ("quickstart.py", dict(model={**RESTYLE["model"], "style_source": "label"},
+                                    loss=dict(pair=1.0, style_con=0.0, file_units=1.0)), False),
+}
+
+
+def _load(file_name: str):
+    path = pathlib.Path(__file__).with_name(file_name)
+    spec = importlib.util.spec_from_file_location(f"jaxstyle_config_{path.stem}", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.get_config()
+
+
+def get_config(arg: str = "xia"):
+    if arg not in VARIANTS:
+        raise ValueError(f"unknown variant {arg!r}; expected one of {', '.join(VARIANTS)}")
+    file_name, changes, generator = VARIANTS[arg]
+    config = _load(file_name)
+    config.train.generator = generator
+    for section, values in changes.items():
+        for key, value in values.items():
+            config[section][key] = value
+    return config
