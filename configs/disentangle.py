@@ -13,6 +13,8 @@ What it changes against the paper's model (configs/xia.py, configs/ablation.py:f
   model.injection         "residual": TADA/SADA scale and shift the content's own statistics instead
                           of replacing them with the reference's (the paper's AdaIN puts the
                           reference's mean posture in place of the content's);
+  model.output_residual   the stylizer outputs the content plus a learned change, so it starts from
+                          "do nothing" and every change it makes is one the losses asked for;
   loss.pair               the content restyled with a reference of another style and action must
                           match the same content performed in that style (synthetic: the exact
                           rendering; Xia: the same content index and take in the other style,
@@ -29,7 +31,7 @@ import importlib.util
 import pathlib
 
 RESTYLE = dict(
-    model=dict(content_residual=True, injection="residual"),
+    model=dict(content_residual=True, injection="residual", output_residual=True),
     loss=dict(pair=1.0, style_cycle=1.0, style_swap=1.0, file_units=1.0),
 )
 VARIANTS = {

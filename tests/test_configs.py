@@ -1,0 +1,46 @@
+"""The shipped configs: each loads, the paper's stays the paper's, the restyling variants switch on their levers."""
+
+import importlib.util
+import pathlib
+
+import pytest
+
+from jaxstyle.models import ModelConfig
+from jaxstyle.training.losses_config import LossConfig
+
+CONFIGS = pathlib.Path(__file__).resolve().parents[1] / "configs"
+
+
+def _get(name, arg=None):
+    spec = importlib.util.spec_from_file_location(f"cfg_{name}", CONFIGS / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.get_config(arg) if arg is not None else module.get_config()
+
+
+def test_paper_configs_keep_every_option_of_ours_off():
+    for config in (_get("xia"), _get("quickstart"), _get("ablation", "full"), _get("ablation", "full,xia")):
+        model, loss = ModelConfig.from_config(config), LossConfig.from_config(config)
+        assert (model.injection, model.output_residual, model.content_residual, model.style_source) == \
+            ("adain", False, False, "reference")
+        assert loss.pair == loss.style_cycle == loss.style_swap == loss.file_units == 0.0
+
+
+@pytest.mark.parametrize("variant,dataset,generator", [("xia", "xia", True), ("synthetic", "synthetic", False),
+                                                       ("unpaired", "synthetic", False),
+                                                       ("bound", "synthetic", False)])
+def test_restyling_variants(variant, dataset, generator):
+    config = _get("disentangle", variant)
+    assert config.dataset == dataset and bool(config.train.generator) == generator
+    model, loss = ModelConfig.from_config(config), LossConfig.from_config(config)
+    assert model.injection == "residual" and model.output_residual and model.content_residual
+    assert loss.file_units == 1.0
+    assert (loss.pair > 0) == (variant != "unpaired")
+    assert (model.style_source == "label") == (variant == "bound")
+    if variant == "bound":
+        assert loss.style_con == loss.style_cycle == loss.style_swap == 0.0
+
+
+def test_unknown_variant_is_named():
+    with pytest.raises(ValueError, match="'paper'.*xia, synthetic, unpaired, bound"):
+        _get("disentangle", "paper")
