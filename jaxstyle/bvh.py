@@ -351,7 +351,18 @@ def _parse_hierarchy(tokens: _Tokens) -> dict:
     return out
 
 
-def _parse_joint(tokens: _Tokens, out: dict, parent: int, line: int) -> None:
+@dataclasses.dataclass
+class _OpenJoint:
+    """A joint whose '{' has been read and whose '}' has not."""
+
+    index: int
+    name: str
+    line: int
+    seen_offset: bool = False
+
+
+def _open_joint(tokens: _Tokens, out: dict, parent: int, line: int) -> _OpenJoint:
+    """Reads a joint's name and '{' and appends the joint to `out`."""
     name_tokens = tokens.rest_of_line(line)
     if not name_tokens:
         raise tokens.error(line, "a joint needs a name after ROOT/JOINT")
@@ -365,51 +376,63 @@ def _parse_joint(tokens: _Tokens, out: dict, parent: int, line: int) -> None:
     brace, bline = tokens.next(f"'{{' to open joint {name!r}")
     if brace != "{":
         raise tokens.error(bline, f"expected '{{' after joint {name!r}, got {brace!r}")
-    seen_offset = False
-    while True:
+    return _OpenJoint(index, name, line)
+
+
+def _parse_joint(tokens: _Tokens, out: dict, parent: int, line: int) -> None:
+    """A ROOT and everything below it, with an explicit stack: any depth of nesting, no recursion."""
+    stack = [_open_joint(tokens, out, parent, line)]
+    while stack:
+        joint = stack[-1]
+        name = joint.name
         token, tline = tokens.next(f"'}}' to close joint {name!r} (unbalanced braces)")
         upper = token.upper()
         if token == "}":
-            break
-        if upper == "OFFSET":
-            out["offsets"][index] = tuple(tokens.number(f"OFFSET of joint {name!r}") for _ in range(3))
-            seen_offset = True
+            if not joint.seen_offset:
+                raise tokens.error(joint.line, f"joint {name!r} has no OFFSET")
+            stack.pop()
+        elif upper == "OFFSET":
+            out["offsets"][joint.index] = tuple(tokens.number(f"OFFSET of joint {name!r}") for _ in range(3))
+            joint.seen_offset = True
         elif upper == "CHANNELS":
-            count_token, cline = tokens.next("a channel count")
-            try:
-                count = int(count_token)
-            except ValueError:
-                raise tokens.error(cline, f"CHANNELS needs a count, got {count_token!r}") from None
-            if not 0 <= count <= 6:
-                raise tokens.error(cline, f"joint {name!r} declares {count} channels; at most 6 exist")
-            names, spelled = [], []
-            for _ in range(count):
-                ch, chline = tokens.next(f"a channel name of joint {name!r}")
-                canonical = _CANONICAL.get(ch.lower())
-                if canonical is None:
-                    raise tokens.error(chline, f"unknown channel {ch!r} of joint {name!r}; expected one of "
-                                       + ", ".join(POSITION_CHANNELS + ROTATION_CHANNELS)
-                                       + " (or the CHANNELS count is wrong)")
-                if canonical in names:
-                    raise tokens.error(chline, f"channel {ch!r} appears twice in joint {name!r}")
-                names.append(canonical)
-                spelled.append(ch)
-            out["channels"][index] = tuple(names)
-            out["channel_tokens"][index] = tuple(spelled)
-            out["num_channels"] += count
+            _parse_channels(tokens, out, joint.index, name)
         elif upper == "JOINT":
-            _parse_joint(tokens, out, parent=index, line=tline)
+            stack.append(_open_joint(tokens, out, joint.index, tline))
         elif upper == "END":
             tokens.rest_of_line(tline)
-            _parse_end_site(tokens, out, index)
+            _parse_end_site(tokens, out, joint.index)
         elif token == "{":
             raise tokens.error(tline, f"unbalanced braces: unexpected '{{' inside joint {name!r}")
         elif upper in ("MOTION", "ROOT"):
             raise tokens.error(tline, f"{token} inside joint {name!r}: a '}}' is missing (unbalanced braces)")
         else:
             raise tokens.error(tline, f"unexpected {token!r} in joint {name!r}")
-    if not seen_offset:
-        raise tokens.error(line, f"joint {name!r} has no OFFSET")
+
+
+def _parse_channels(tokens: _Tokens, out: dict, index: int, name: str) -> None:
+    """The count and names after CHANNELS."""
+    count_token, cline = tokens.next("a channel count")
+    try:
+        count = int(count_token)
+    except ValueError:
+        raise tokens.error(cline, f"CHANNELS needs a count, got {count_token!r}") from None
+    if not 0 <= count <= 6:
+        raise tokens.error(cline, f"joint {name!r} declares {count} channels; at most 6 exist")
+    names, spelled = [], []
+    for _ in range(count):
+        ch, chline = tokens.next(f"a channel name of joint {name!r}")
+        canonical = _CANONICAL.get(ch.lower())
+        if canonical is None:
+            raise tokens.error(chline, f"unknown channel {ch!r} of joint {name!r}; expected one of "
+                               + ", ".join(POSITION_CHANNELS + ROTATION_CHANNELS)
+                               + " (or the CHANNELS count is wrong)")
+        if canonical in names:
+            raise tokens.error(chline, f"channel {ch!r} appears twice in joint {name!r}")
+        names.append(canonical)
+        spelled.append(ch)
+    out["channels"][index] = tuple(names)
+    out["channel_tokens"][index] = tuple(spelled)
+    out["num_channels"] += count
 
 
 def _parse_end_site(tokens: _Tokens, out: dict, parent: int) -> None:
@@ -565,26 +588,25 @@ def to_text(motion: Motion, decimals: int = 6) -> str:
         ends.setdefault(int(parent), []).append(offset)
     spelled = motion.channel_tokens or motion.channels
     out = ["HIERARCHY"]
-
-    def joint(j: int, depth: int) -> None:
-        pad = "\t" * depth
-        keyword = "ROOT" if motion.parents[j] < 0 else "JOINT"
-        out.append(f"{pad}{keyword} {motion.names[j]}")
+    # Depth-first with an explicit stack (any depth, no recursion): a joint's header, its
+    # children, then (on "close") its End Sites and its closing brace.
+    stack: list[tuple[str, int, int]] = [("open", root, 0) for root in reversed(children.get(-1, []))]
+    while stack:
+        kind, j, depth = stack.pop()
+        pad = "\t" * min(depth, 32)  # beyond 32 levels deep, indentation would only grow the file
+        if kind == "close":
+            for offset in ends.get(j, []):
+                out += [f"{pad}\tEnd Site", f"{pad}\t{{",
+                        f"{pad}\t\tOFFSET " + " ".join(_fmt(v) for v in offset), f"{pad}\t}}"]
+            out.append(f"{pad}}}")
+            continue
+        out.append(f"{pad}{'ROOT' if motion.parents[j] < 0 else 'JOINT'} {motion.names[j]}")
         out.append(f"{pad}{{")
         out.append(f"{pad}\tOFFSET " + " ".join(_fmt(v) for v in motion.offsets[j]))
         if motion.channels[j]:
             out.append(f"{pad}\tCHANNELS {len(motion.channels[j])} " + " ".join(spelled[j]))
-        for child in children.get(j, []):
-            joint(child, depth + 1)
-        for offset in ends.get(j, []):
-            out.append(f"{pad}\tEnd Site")
-            out.append(f"{pad}\t{{")
-            out.append(f"{pad}\t\tOFFSET " + " ".join(_fmt(v) for v in offset))
-            out.append(f"{pad}\t}}")
-        out.append(f"{pad}}}")
-
-    for root in children.get(-1, []):
-        joint(root, 0)
+        stack.append(("close", j, depth))
+        stack.extend(("open", child, depth + 1) for child in reversed(children.get(j, [])))
     out.append("MOTION")
     out.append(f"Frames: {motion.num_frames}")
     out.append(f"Frame Time: {_fmt(motion.frame_time)}")
