@@ -483,6 +483,8 @@ def _parse_motion(path: str, lines: Sequence[str], motion_line: int,
     if not (math.isfinite(frame_time) and frame_time > 0):
         raise BVHError(f"{path}:{number + 1}: Frame Time is {time_text}; it must be a positive number")
     first = number + 2
+    if num_channels == 0:  # a skeleton without channels: every frame is an empty line
+        return frames, frame_time, _no_channel_frames(path, lines, first, frames)
     tokens: list[str] = []
     count = 0
     last_data_line = first - 1
@@ -518,6 +520,13 @@ def _parse_motion(path: str, lines: Sequence[str], motion_line: int,
         raise BVHError(f"{path}:{line_number}: frame {row + 1} holds {values[row, col]} "
                        f"in channel {col + 1}; motion values must be finite")
     return frames, frame_time, values
+
+
+def _no_channel_frames(path: str, lines: Sequence[str], first: int, frames: int) -> np.ndarray:
+    for offset, line in enumerate(lines[first - 1:]):
+        if line.strip():
+            raise BVHError(f"{path}:{first + offset}: motion values, but the hierarchy declares no channels")
+    return np.zeros((frames, 0))
 
 
 def _data_line_number(lines: Sequence[str], first: int, row: int) -> int:
@@ -583,6 +592,7 @@ def to_text(motion: Motion, decimals: int = 6) -> str:
     children: dict[int, list[int]] = {}
     for j, p in enumerate(motion.parents):
         children.setdefault(int(p), []).append(j)
+    _check_file_order(motion.parents, children)
     ends: dict[int, list[np.ndarray]] = {}
     for parent, offset in motion.end_sites:
         ends.setdefault(int(parent), []).append(offset)
@@ -614,6 +624,19 @@ def to_text(motion: Motion, decimals: int = 6) -> str:
         fmt = " ".join([f"%.{decimals}f"] * motion.values.shape[1])
         out.extend(fmt % tuple(row) for row in motion.values)
     return "\n".join(out) + "\n"
+
+
+def _check_file_order(parents: np.ndarray, children: dict[int, list[int]]) -> None:
+    """ValueError unless the joints are in depth-first order, the only order a BVH file can hold."""
+    order, stack = [], list(reversed(children.get(-1, [])))
+    while stack:
+        j = stack.pop()
+        order.append(j)
+        stack.extend(reversed(children.get(j, [])))
+    if order != list(range(len(parents))):
+        raise ValueError(f"the joints (parents {[int(p) for p in parents]}) are not in depth-first order; "
+                         "a BVH file lists every joint's subtree right after it, so they cannot be written "
+                         "as they are")
 
 
 def select_frames(motion: Motion, frames: slice | np.ndarray) -> Motion:

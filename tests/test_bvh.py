@@ -334,3 +334,70 @@ def test_failed_write_keeps_the_existing_file(tmp_path):
         bvh.write(out, bad)
     assert out.read_bytes() == before
     assert not (tmp_path / "out.bvh.partial").exists()
+
+
+# ----------------------------------------------------------------------------
+# Properties over random skeletons, channel layouts and frame counts (hypothesis)
+
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+_AXES = ("X", "Y", "Z")
+
+
+@st.composite
+def _motions(draw):
+    """A random Motion: a forest of up to 10 joints, any channel subset and order per joint, 0-5 frames."""
+    joints = draw(st.integers(1, 10))
+    parents, path = [-1], [0]  # in file (depth-first) order: a joint's parent is on the path to the last one
+    for j in range(1, joints):
+        depth = draw(st.integers(0, len(path)))  # 0: a new root
+        parents.append(path[depth - 1] if depth else -1)
+        path = path[:depth] + [j]
+    channels = []
+    for _ in range(joints):
+        names = [f"{a}rotation" for a in _AXES] + [f"{a}position" for a in _AXES]
+        chosen = draw(st.lists(st.sampled_from(names), unique=True, max_size=6))
+        channels.append(tuple(chosen))
+    seed = draw(st.integers(0, 2 ** 31 - 1))
+    rng = np.random.default_rng(seed)
+    frames = draw(st.integers(0, 5))
+    leaves = [j for j in range(joints) if j not in parents[1:]]
+    end_sites = [(j, rng.normal(size=3).round(3)) for j in leaves if draw(st.booleans())]
+    return bvh.Motion(
+        names=[f"joint_{j}" for j in range(joints)], parents=np.asarray(parents), offsets=rng.normal(size=(joints, 3)),
+        channels=channels, end_sites=end_sites, frame_time=float(draw(st.sampled_from([1 / 120, 1 / 30, 0.1, 0.04]))),
+        values=rng.uniform(-180, 180, (frames, sum(len(c) for c in channels))))
+
+
+@settings(max_examples=40, deadline=None)
+@given(_motions())
+def test_property_write_read_round_trip_and_fk(m):
+    back = bvh.parse(bvh.to_text(m), "random.bvh")
+    assert back.names == m.names and back.channels == m.channels
+    np.testing.assert_array_equal(back.parents, m.parents)
+    np.testing.assert_array_equal(back.offsets, m.offsets)  # offsets are written exactly
+    assert back.frame_time == m.frame_time and back.num_frames == m.num_frames
+    np.testing.assert_allclose(back.values, m.values, rtol=0, atol=5e-7)  # 6 decimals
+    assert [p for p, _ in back.end_sites] == [p for p, _ in m.end_sites]
+    for (_, a), (_, b) in zip(back.end_sites, m.end_sites):
+        np.testing.assert_array_equal(a, b)
+    want = reference_positions(back.names, back.parents, back.offsets, back.channels, back.values)
+    np.testing.assert_allclose(bvh.world_positions(back), want, atol=1e-9 * np.abs(want).max(initial=1.0))
+
+
+def test_joints_out_of_file_order_are_refused_on_writing():
+    text, _ = make_bvh()
+    m = bvh.parse(text)
+    m.parents = np.asarray([-1, 0, 0, 1])  # Head (3) under Spine (1), listed after Leg (2)
+    with pytest.raises(ValueError, match=r"not in depth-first order"):
+        bvh.to_text(m)
+
+
+def test_a_skeleton_without_channels_keeps_its_frame_count():
+    text = "HIERARCHY\nROOT a\n{\nOFFSET 0 0 0\n}\nMOTION\nFrames: 3\nFrame Time: 0.1\n\n\n\n"
+    m = bvh.parse(text)
+    assert m.values.shape == (3, 0)
+    assert bvh.parse(bvh.to_text(m)).num_frames == 3
+    with pytest.raises(bvh.BVHError, match=r"<string>:10: motion values, but the hierarchy declares no channels"):
+        bvh.parse(text.replace("0.1\n\n", "0.1\n\n1.0"))

@@ -149,3 +149,48 @@ def test_to_local_inverts_global_rotations():
     back = kinematics.to_local(grot, PARENTS)
     d = np.minimum(np.abs(back - rot).max(-1), np.abs(back + rot).max(-1))
     assert d.max() < 1e-10
+
+
+# -- properties over random skeletons (hypothesis) ---------------------------------------
+
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+
+@st.composite
+def _skeletons(draw):
+    """(parents, rotation orders) of a random forest: every parent listed before its child."""
+    joints = draw(st.integers(1, 12))
+    parents = [-1] + [draw(st.integers(-1 if j > 1 else 0, j - 1)) for j in range(1, joints)]
+    orders = [draw(st.sampled_from(quat.EULER_ORDERS[:6])) for _ in range(joints)]
+    return tuple(parents), orders
+
+
+@settings(max_examples=30, deadline=None)
+@given(_skeletons(), st.integers(1, 4), st.integers(0, 2 ** 31 - 1))
+def test_property_fk_matches_reference_and_keeps_bone_lengths(skel, frames, seed):
+    parents, orders = skel
+    joints = len(parents)
+    rng = np.random.default_rng(seed)
+    euler = rng.uniform(-180, 180, (frames, joints, 3))
+    offsets = rng.normal(size=(joints, 3))
+    roots = [j for j, p in enumerate(parents) if p < 0]
+    root_pos = rng.normal(size=(frames, len(roots), 3)) * 5
+    rot = np.stack([quat.from_euler(np.radians(euler[:, j]), orders[j]) for j in range(joints)], axis=1)
+    lpos = np.broadcast_to(offsets, (frames, joints, 3)).copy()
+    lpos[:, roots] = root_pos
+    # The same pose as BVH channels for the independent reference: roots with position channels.
+    channels = [(("Xposition", "Yposition", "Zposition") if parents[j] < 0 else ())
+                + tuple(f"{a.upper()}rotation" for a in orders[j]) for j in range(joints)]
+    values = np.concatenate([np.concatenate([lpos[:, j]] * (parents[j] < 0) + [euler[:, j]], axis=1)
+                             for j in range(joints)], axis=1)
+    want = reference_positions([str(j) for j in range(joints)], parents, offsets, channels, values)
+    grot, got = kinematics.fk(rot, lpos, parents)
+    np.testing.assert_allclose(got, want, atol=1e-9 * max(1.0, np.abs(want).max()))
+    for j, p in enumerate(parents):
+        if p >= 0:  # a child sits at its offset, rotated by the parent's world rotation
+            np.testing.assert_allclose(got[:, j] - got[:, p], quat.mul_vec(grot[:, p], lpos[:, j]), atol=1e-9)
+            np.testing.assert_allclose(np.linalg.norm(got[:, j] - got[:, p], axis=-1),
+                                       np.linalg.norm(offsets[j]), rtol=1e-9)
+    _, again = kinematics.fk(kinematics.to_local(grot, parents), lpos, parents)
+    np.testing.assert_allclose(again, got, atol=1e-9 * max(1.0, np.abs(got).max()))

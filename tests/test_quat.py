@@ -158,3 +158,49 @@ def test_slerp_gradient_matches_finite_differences():
         g = jax.grad(f)(jnp.float64(0.4))
         fd = (f(0.4 + 1e-6) - f(0.4 - 1e-6)) / 2e-6
         np.testing.assert_allclose(g, fd, rtol=1e-6)
+
+
+# -- properties over random inputs (hypothesis) ------------------------------------------
+
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+from hypothesis.extra import numpy as hnp  # noqa: E402
+
+PROPERTY = settings(max_examples=40, deadline=None)
+_angles = hnp.arrays(np.float64, (5, 3), elements=st.floats(-np.pi, np.pi))
+_raw_quats = hnp.arrays(np.float64, (5, 4), elements=st.floats(-1.0, 1.0)).filter(
+    lambda q: (np.linalg.norm(q, axis=-1) > 1e-2).all())
+
+
+@PROPERTY
+@given(_angles, st.sampled_from(quat.EULER_ORDERS))
+def test_property_euler_round_trip_is_the_same_rotation(e, order):
+    q = quat.from_euler(e, order)
+    np.testing.assert_allclose(np.linalg.norm(q, axis=-1), 1.0, atol=1e-12)
+    _same_rotation(quat.from_euler(quat.to_euler(q, order), order), q, 1e-7)
+    ref = Rotation.from_euler(order.upper(), e).as_matrix()
+    np.testing.assert_allclose(quat.to_matrix(q), ref, atol=1e-12)
+
+
+@PROPERTY
+@given(_raw_quats, _raw_quats, _raw_quats, hnp.arrays(np.float64, (5, 3), elements=st.floats(-10, 10)))
+def test_property_product_is_associative_and_rotates_like_matrices(a, b, c, v):
+    a, b, c = quat.normalize(a), quat.normalize(b), quat.normalize(c)
+    _same_rotation(quat.mul(quat.mul(a, b), c), quat.mul(a, quat.mul(b, c)), 1e-12)
+    _same_rotation(quat.mul(a, quat.inv(a)), quat.identity((5,), np.float64), 1e-12)
+    np.testing.assert_allclose(quat.mul_vec(quat.mul(a, b), v), quat.mul_vec(a, quat.mul_vec(b, v)), atol=1e-9)
+    np.testing.assert_allclose(quat.mul_vec(a, v), np.einsum("nij,nj->ni", quat.to_matrix(a), v), atol=1e-9)
+    np.testing.assert_allclose(np.linalg.norm(quat.mul_vec(a, v), axis=-1), np.linalg.norm(v, axis=-1),
+                               atol=1e-9)
+    _same_rotation(quat.from_matrix(quat.to_matrix(a)), a, 1e-7)
+
+
+@PROPERTY
+@given(_raw_quats, _raw_quats, hnp.arrays(np.float64, (5,), elements=st.floats(0.0, 1.0)))
+def test_property_slerp_moves_at_constant_angular_speed(a, b, t):
+    a, b = quat.normalize(a), quat.normalize(b)
+    b = np.where((np.sum(a * b, -1) < 0)[:, None], -b, b)  # the short way round, as slerp takes it
+    total = quat.angle(quat.mul(quat.inv(a), b))
+    mid = quat.slerp(a, b, t)
+    np.testing.assert_allclose(quat.angle(quat.mul(quat.inv(a), mid)), t * total, atol=1e-6)
+    np.testing.assert_allclose(quat.angle(quat.mul(quat.inv(mid), b)), (1 - t) * total, atol=1e-6)
