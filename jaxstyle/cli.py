@@ -161,7 +161,7 @@ def _generate(args) -> None:
         reference_view = transfer.model_frame(run, style, size).to_model(style.positions) * (style.size / size)
     else:
         template = transfer.load_clip_template(run)
-        joints, points = retarget.model_points(template, source=str(run.workdir / "skeleton.bvh"))
+        joints, points = retarget.model_points(template, run.joint_map, source=str(run.workdir / "skeleton.bvh"))
         reference_view = None
     template = bvh.select_frames(template, slice(0, 1))
     label = f"in the style of {style.path}" if style else "(no style reference)"

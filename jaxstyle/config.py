@@ -13,8 +13,9 @@ def base_config() -> ml_collections.ConfigDict:
     """All fields with the paper's values where the paper gives them (section 4.2)."""
     c = ml_collections.ConfigDict()
     c.seed = 0
-    c.dataset = "xia"            # "xia" (BVH files in data_dir) or "synthetic" (embedded)
-    c.data_dir = ""              # folder of Xia BVH files (dataset "xia")
+    c.dataset = "xia"            # "xia" (Xia BVH files in data_dir), "folder" (labelled BVH files in data_dir:
+                                 # labels.csv or 100STYLE names, see jaxstyle/data/folder.py) or "synthetic" (embedded)
+    c.data_dir = ""              # folder of BVH files (datasets "xia" and "folder")
     c.cache_dir = ""             # preprocessing cache; "" = $JAXSTYLE_CACHE or ~/.cache/jaxstyle
 
     c.data = ml_collections.ConfigDict()
@@ -31,6 +32,7 @@ def base_config() -> ml_collections.ConfigDict:
     c.data.synthetic_contents = 6   # synthetic: contents per action, each rendered in 8 styles
     c.data.synthetic_seed = 0
     c.data.synthetic_fps = 60.0
+    c.data.joint_map = ""        # folder: JSON joint map {model joint: file joint}; "" = the built-in CMU/100STYLE maps
 
     c.model = ml_collections.ConfigDict()
     c.model.dim = 64             # D, feature size

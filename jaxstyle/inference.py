@@ -22,7 +22,6 @@ import numpy as np
 from flax import nnx
 
 from jaxstyle.data import dataset as dataset_lib
-from jaxstyle.models import ModelConfig
 from jaxstyle.training import run_files, state
 from jaxstyle.training.checkpoint import Checkpoints
 from jaxstyle.training.steps import make_optimizer
@@ -47,6 +46,11 @@ class Run:
     @property
     def actions(self) -> list[str]:
         return list(self.info["actions"])
+
+    @property
+    def joint_map(self) -> dict[str, str] | None:
+        """The joint map of the training skeleton (a folder dataset trained with one), else None."""
+        return self.info.get("joint_map")
 
     @property
     def fps(self) -> float:
@@ -215,7 +219,7 @@ def load_run(workdir: str | pathlib.Path, step: int | None = None) -> Run:
     config = run_files.read_config(workdir)
     info = run_files.read_dataset_info(workdir)
     try:
-        model_cfg = ModelConfig.from_config(config)
+        model_cfg = run_files.model_config(config, info["actions"])
         branches = [b for b in state.BRANCHES if bool(config.train[b])]
         tx = make_optimizer(float(config.train.learning_rate), float(config.train.grad_clip))
     except (AttributeError, KeyError, ValueError, TypeError) as e:

@@ -74,7 +74,8 @@ def load_clip_from_motion(motion: bvh.Motion, path: str, joint_map: dict[str, st
 def training_size(run: Run) -> float:
     """Bone height of the skeleton the run was trained on (from its skeleton.bvh)."""
     template = load_clip_template(run)
-    return retarget.bone_height(retarget.model_positions(template, source=str(run.workdir / "skeleton.bvh")))
+    return retarget.bone_height(retarget.model_positions(template, run.joint_map,
+                                                         source=str(run.workdir / "skeleton.bvh")))
 
 
 def load_clip_template(run: Run) -> bvh.Motion:

@@ -277,3 +277,50 @@ def test_summary_command(xia_dir, tmp_path, capsys):
     assert "train 40 clips" in out and "validation 8 clips" in out
     assert summary_main([str(tmp_path / "none"), "--cache-dir", str(tmp_path)]) == 2
     assert "does not exist" in capsys.readouterr().err
+
+
+# ----------------------------------------------------------------------------
+# Windows cut on the fly, the memory-mapped cache, streamed statistics
+
+
+def test_windows_are_cut_on_the_fly_as_each_window_was_placed(small_synthetic):
+    ds = small_synthetic
+    for w in (0, 1, ds.num_windows // 2, ds.num_windows - 1):
+        clip = ds.clip(ds.window_clip[w])
+        piece, length = preprocess.cut_window(clip, int(ds.window_start[w]), ds.spec.window)
+        expected = preprocess.canonical_placement(piece[:length], floor=False).apply(piece).astype(np.float32)
+        np.testing.assert_array_equal(ds.windows[w], expected)
+        assert length == ds.lengths[w]
+    idx = np.array([5, 0, 5, ds.num_windows - 1])
+    batch = ds.windows[idx]
+    assert batch.shape == (4, 32, 21, 3) and batch.dtype == np.float32
+    np.testing.assert_array_equal(batch[0], batch[2])
+    np.testing.assert_array_equal(ds.windows[-1], batch[3])
+    np.testing.assert_array_equal(ds.windows[3:9:2], ds.windows[[3, 5, 7]])
+    np.testing.assert_array_equal(ds.windows[idx, :4, 0], batch[:, :4, 0])
+    np.testing.assert_array_equal(ds.windows[ds.style == 2], ds.windows[np.flatnonzero(ds.style == 2)])
+    np.testing.assert_array_equal(ds.motion(idx), ds.normalize(batch))
+    assert np.asarray(ds.windows).shape == ds.windows.shape
+
+
+def test_cache_keeps_the_clip_frames_memory_mapped_and_replaces_old_entries(tmp_path):
+    spec = DataSpec(dataset="synthetic", synthetic_contents=1, fps=10.0, window=8)
+    first = load(spec, tmp_path)
+    assert not first.clip_frames.flags.writeable and (first.entry / "clip_frames.npy").is_file()
+    # An entry written by an earlier version (every window in data.npz) is rebuilt in place.
+    (first.entry / "arrays.npz").unlink()
+    (first.entry / "data.npz").write_bytes(b"old")
+    again = load(spec, tmp_path)
+    assert not again.cache_hit and again.key == first.key and not (again.entry / "data.npz").exists()
+    np.testing.assert_array_equal(again.clip_frames, first.clip_frames)
+    np.testing.assert_array_equal(np.asarray(again.windows), np.asarray(first.windows))
+
+
+def test_streamed_standardization_equals_numpy_on_the_concatenation():
+    rng = np.random.default_rng(4)
+    frames = (rng.normal(size=(3001, 21, 3)) * 7 + 2).astype(np.float32)
+    cuts = [0, 1, 700, 701, 2999, 3001]
+    mean, std = preprocess.streamed_standardization(
+        lambda: (frames[a:b] for a, b in zip(cuts[:-1], cuts[1:])))
+    np.testing.assert_array_equal(mean, frames.mean(axis=0))
+    np.testing.assert_array_equal(std, np.maximum(frames.std(axis=0), 1e-3))

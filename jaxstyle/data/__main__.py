@@ -1,19 +1,37 @@
 """Dataset summary: clips and frames per style x action, and the split.
 
     python -m jaxstyle.data ../shared/data/xia
+    python -m jaxstyle.data MY_FOLDER            (labels.csv, or 100STYLE file names)
     python -m jaxstyle.data synthetic
 """
 
 import argparse
+import pathlib
 import sys
 
+from jaxstyle.data import folder
 from jaxstyle.data.dataset import DataSpec, load
-from jaxstyle.data.xia import DataError
+from jaxstyle.data.files import DataError
+
+
+def detect(source: str) -> str:
+    """The dataset of a folder: "folder" if it has a labels.csv or only 100STYLE names, else "xia"."""
+    path = pathlib.Path(source)
+    if (path / folder.LABELS_FILE).is_file():
+        return "folder"
+    names = [p.name for p in path.rglob("*.bvh")] if path.is_dir() else []
+    if names and all(folder.style100_labels(n) for n in names):
+        return "folder"
+    return "xia"
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m jaxstyle.data", description=__doc__.splitlines()[0])
-    parser.add_argument("source", help="a folder of Xia BVH files, or 'synthetic' for the embedded data")
+    parser.add_argument("source", help="a folder of BVH files, or 'synthetic' for the embedded data")
+    parser.add_argument("--dataset", choices=("auto", "xia", "folder"), default="auto",
+                        help="how the folder is labelled (default: folder if it has a labels.csv or only "
+                        "100STYLE names, else xia)")
+    parser.add_argument("--joint-map", default="", help="JSON joint map for a folder's skeleton")
     parser.add_argument("--cache-dir", default=None, help="where preprocessed arrays are cached "
                         "(default $JAXSTYLE_CACHE or ~/.cache/jaxstyle)")
     parser.add_argument("--fps", type=float, default=30.0)
@@ -28,11 +46,15 @@ def main(argv=None) -> int:
         if args.source == "synthetic":
             spec = DataSpec(dataset="synthetic", **common)
         else:
-            spec = DataSpec(dataset="xia", data_dir=args.source, **common)
+            dataset = detect(args.source) if args.dataset == "auto" else args.dataset
+            spec = DataSpec(dataset=dataset, data_dir=args.source, joint_map=args.joint_map, **common)
         ds = load(spec, args.cache_dir)
     except (DataError, ValueError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
+    if spec.dataset == "folder":
+        labels = pathlib.Path(spec.data_dir) / folder.LABELS_FILE
+        print(f"labels from {labels if labels.is_file() else '100STYLE file names'}")
     print(ds.summary())
     return 0
 

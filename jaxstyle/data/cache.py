@@ -1,10 +1,12 @@
-"""The preprocessing cache: arrays in an npz file keyed by a hash of the inputs and the config.
+"""The preprocessing cache: arrays keyed by a hash of the inputs and the config.
 
 A cache entry is a folder ``<cache_dir>/<dataset>-<key>/`` holding
-``data.npz``, the split as ``train.txt`` and ``val.txt`` (one file name per
-line) and ``inputs.json`` (what the key was computed from). The key changes
-whenever an input file, a preprocessing field or the preprocessing code
-version changes, so a stale entry is never read.
+``clip_frames.npy`` (the concatenated clip frames, read memory-mapped, so a
+large dataset is not loaded into memory), ``arrays.npz`` (labels, window
+index, split, standardisation; small), the split as ``train.txt`` and
+``val.txt`` (one file name per line) and ``inputs.json`` (what the key was
+computed from). The key changes whenever an input file, a preprocessing field
+or the preprocessing code version changes, so a stale entry is never read.
 """
 
 from __future__ import annotations
@@ -13,10 +15,16 @@ import hashlib
 import json
 import os
 import pathlib
+import shutil
 import tempfile
 from typing import Any
 
 import numpy as np
+
+ARRAYS = "arrays.npz"
+FRAMES = "clip_frames.npy"
+# Written by earlier versions (every window materialised); removed when an entry is rebuilt.
+_OLD_FILES = ("data.npz",)
 
 
 def default_cache_dir() -> pathlib.Path:
@@ -46,31 +54,86 @@ def entry_dir(cache_dir: str | os.PathLike, dataset: str, key: str) -> pathlib.P
     return pathlib.Path(cache_dir) / f"{dataset}-{key}"
 
 
-def load(entry: pathlib.Path) -> dict[str, np.ndarray] | None:
-    """The arrays of a cache entry, or None when there is no complete entry."""
-    path = entry / "data.npz"
-    if not path.is_file():
+def load(entry: pathlib.Path) -> tuple[dict[str, np.ndarray], np.ndarray] | None:
+    """(small arrays, memory-mapped clip frames) of a cache entry, or None when there is no complete entry."""
+    if not (entry / ARRAYS).is_file():
         return None
     try:
-        with np.load(path, allow_pickle=False) as npz:
-            return {k: npz[k] for k in npz.files}
+        with np.load(entry / ARRAYS, allow_pickle=False) as npz:
+            arrays = {k: npz[k] for k in npz.files}
+        frames = np.asarray(np.load(entry / FRAMES, mmap_mode="r", allow_pickle=False))
     except (OSError, ValueError, EOFError):
         return None  # a damaged entry is rebuilt
+    if frames.shape[0] != int(arrays["clip_offsets"][-1]):
+        return None
+    return arrays, frames
 
 
-def save(entry: pathlib.Path, arrays: dict[str, np.ndarray], inputs: dict[str, Any],
+class FrameSink:
+    """Clip frames written to a scratch file in the entry folder one clip at a time, never all in memory."""
+
+    def __init__(self, entry: pathlib.Path):
+        entry.mkdir(parents=True, exist_ok=True)
+        fd, name = tempfile.mkstemp(dir=entry, suffix=".frames.partial")
+        self.path = pathlib.Path(name)
+        self._file = os.fdopen(fd, "wb")
+        self.rows = 0
+        self.row_shape: tuple[int, ...] | None = None
+
+    def append(self, frames: np.ndarray) -> None:
+        frames = np.ascontiguousarray(frames, np.float32)
+        if self.row_shape is None:
+            self.row_shape = frames.shape[1:]
+        frames.tofile(self._file)
+        self.rows += frames.shape[0]
+
+    def frames(self) -> np.ndarray:
+        """Everything appended, memory-mapped read-only [rows, ...]."""
+        self._file.flush()
+        return np.asarray(np.memmap(self.path, np.float32, "r", shape=(self.rows,) + tuple(self.row_shape)))
+
+    def close(self) -> None:
+        if not self._file.closed:
+            self._file.close()
+
+    def discard(self) -> None:
+        self.close()
+        if self.path.exists():
+            self.path.unlink()
+
+
+def save(entry: pathlib.Path, arrays: dict[str, np.ndarray], frames: FrameSink, inputs: dict[str, Any],
          train_files: list[str], val_files: list[str]) -> None:
-    """Writes a cache entry; the npz is moved into place last, so a crash leaves no half entry."""
+    """Writes a cache entry; ``arrays.npz`` is moved into place last, so a crash leaves no half entry."""
     entry.mkdir(parents=True, exist_ok=True)
     (entry / "train.txt").write_text("".join(f + "\n" for f in train_files))
     (entry / "val.txt").write_text("".join(f + "\n" for f in val_files))
     (entry / "inputs.json").write_text(json.dumps(inputs, indent=1, sort_keys=True, default=str))
-    fd, tmp = tempfile.mkstemp(dir=entry, suffix=".npz.partial")
+    for name in _OLD_FILES:
+        if (entry / name).exists():
+            (entry / name).unlink()
+    frames.close()
+    header = {"descr": np.lib.format.dtype_to_descr(np.dtype(np.float32)), "fortran_order": False,
+              "shape": (frames.rows,) + tuple(frames.row_shape)}
+    _write_replacing(entry / FRAMES, lambda f: _npy_from_raw(f, header, frames.path))
+    frames.discard()
+    _write_replacing(entry / ARRAYS, lambda f: np.savez(f, **arrays))
+
+
+def _npy_from_raw(f, header: dict[str, Any], raw: pathlib.Path) -> None:
+    np.lib.format.write_array_header_1_0(f, header)
+    with open(raw, "rb") as source:
+        shutil.copyfileobj(source, f, 1 << 24)
+
+
+def _write_replacing(path: pathlib.Path, write) -> None:
+    """Writes a file through a scratch file beside it, moved into place only when complete."""
+    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=path.suffix + ".partial")
     os.close(fd)
     try:
         with open(tmp, "wb") as f:
-            np.savez(f, **arrays)
-        os.replace(tmp, entry / "data.npz")
+            write(f)
+        os.replace(tmp, path)
     finally:
         if os.path.exists(tmp):
             os.remove(tmp)

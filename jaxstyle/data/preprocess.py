@@ -10,6 +10,7 @@ standard deviation of the training split.
 from __future__ import annotations
 
 import dataclasses
+from typing import Callable, Iterable
 
 import numpy as np
 
@@ -79,9 +80,13 @@ def facing_yaw(positions: np.ndarray) -> float:
 
 def rotate_y(positions: np.ndarray, angle: float) -> np.ndarray:
     """Positions [..., 3] turned by `angle` radians about +y (x toward -z for positive angles)."""
-    c, s = np.cos(angle), np.sin(angle)
+    return turn_y(positions, np.cos(angle), np.sin(angle))
+
+
+def turn_y(positions: np.ndarray, cos, sin) -> np.ndarray:
+    """Positions [..., 3] turned about +y by the angle of (cos, sin), scalars or arrays broadcasting over [...]."""
     x, y, z = positions[..., 0], positions[..., 1], positions[..., 2]
-    return np.stack([c * x + s * z, y, -s * x + c * z], axis=-1)
+    return np.stack([cos * x + sin * z, y, -sin * x + cos * z], axis=-1)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -135,6 +140,46 @@ def cut_window(positions: np.ndarray, start: int, window: int) -> tuple[np.ndarr
     return piece, length
 
 
+def window_table(clip_lengths: np.ndarray, window: int, stride: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Every window of clips of the given frame counts: clip index [N], start frame [N], valid length [N]."""
+    clips, starts, lengths = [], [], []
+    for c, length in enumerate(np.asarray(clip_lengths).tolist()):
+        s = np.asarray(window_starts(length, window, stride), np.int32)
+        clips.append(np.full(len(s), c, np.int32))
+        starts.append(s)
+        lengths.append(np.minimum(window, length - s).astype(np.int32))
+    return np.concatenate(clips), np.concatenate(starts), np.concatenate(lengths)
+
+
+def window_placements(first_frames: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The move of each window to its own first frame's root at the origin facing +z (heights kept).
+
+    first_frames [N, J, 3]: the first pose of every window. Returns shifts [N, 3]
+    and (cos, sin) of the turns [N, 2], for ``place_windows``; the same numbers
+    as ``canonical_placement(window, floor=False)`` gives one window at a time.
+    """
+    shift = np.zeros((len(first_frames), 3))
+    turn = np.zeros((len(first_frames), 2))
+    for k, pose in enumerate(first_frames):
+        placement = canonical_placement(pose[None], floor=False)
+        shift[k] = placement.offset
+        turn[k] = np.cos(placement.yaw), np.sin(placement.yaw)
+    return shift, turn
+
+
+def place_windows(pieces: np.ndarray, shift: np.ndarray, turn: np.ndarray) -> np.ndarray:
+    """Windows [N, T, J, 3] moved by ``window_placements``' shifts [N, 3] and turns [N, 2]."""
+    expand = (slice(None),) + (None,) * (pieces.ndim - 2)
+    return turn_y(pieces - shift[expand], turn[:, 0][expand], turn[:, 1][expand])
+
+
+def cut_windows(frames: np.ndarray, first_rows: np.ndarray, lengths: np.ndarray, window: int) -> np.ndarray:
+    """Windows [N, window, J, 3] of concatenated clip frames: `window` rows from each first row, the
+    rows past a window's valid length repeating its last valid frame (as ``cut_window`` pads)."""
+    t = np.minimum(np.arange(window)[None, :], np.asarray(lengths)[:, None] - 1)
+    return frames[np.asarray(first_rows)[:, None] + t]
+
+
 def windows(positions: np.ndarray, window: int, stride: int,
             per_window_placement: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """All windows of one canonically placed clip [F, J, 3].
@@ -143,15 +188,11 @@ def windows(positions: np.ndarray, window: int, stride: int,
     With `per_window_placement`, each window is moved so that its own first
     frame's root is at the origin facing +z (heights are kept).
     """
-    out, lengths, starts = [], [], []
-    for start in window_starts(positions.shape[0], window, stride):
-        piece, length = cut_window(positions, start, window)
-        if per_window_placement:
-            piece = canonical_placement(piece[:length], floor=False).apply(piece)
-        out.append(piece)
-        lengths.append(length)
-        starts.append(start)
-    return np.stack(out), np.asarray(lengths, np.int32), np.asarray(starts, np.int32)
+    _, starts, lengths = window_table(np.array([positions.shape[0]]), window, stride)
+    out = cut_windows(positions, starts, lengths, window)
+    if per_window_placement:
+        out = place_windows(out, *window_placements(positions[starts]))
+    return out, lengths, starts
 
 
 def length_mask(lengths: np.ndarray, window: int) -> np.ndarray:
@@ -193,7 +234,35 @@ def _jnp():
 def standardization(windows_: np.ndarray, mask: np.ndarray,
                     min_std: float = 1e-3) -> tuple[np.ndarray, np.ndarray]:
     """Mean and std [J, 3] over the valid frames of windows [N, T, J, 3]."""
-    valid = windows_[mask]  # [frames, J, 3]
-    mean = valid.mean(axis=0)
-    std = valid.std(axis=0)
+    return streamed_standardization(lambda: iter([windows_[mask]]), min_std)
+
+
+def streamed_standardization(valid_frames: Callable[[], Iterable[np.ndarray]],
+                             min_std: float = 1e-3) -> tuple[np.ndarray, np.ndarray]:
+    """Mean and std [J, 3] of frames that come in chunks [n_k, J, 3], one chunk in memory at a time.
+
+    ``valid_frames()`` is called twice (a pass for the mean, one for the
+    spread). The sums run frame after frame across the chunks, as NumPy's
+    ``mean(axis=0)`` and ``std(axis=0)`` of the concatenation do, so the
+    result is the same to the last bit however the frames are chunked.
+    """
+    total, count = None, 0
+    for chunk in valid_frames():
+        total = _running_sum(total, chunk)
+        count += len(chunk)
+    if count == 0:
+        raise ValueError("no valid frames to standardise")
+    mean = np.true_divide(total, count, out=total, casting="unsafe")
+    spread = None
+    for chunk in valid_frames():
+        d = chunk - mean
+        spread = _running_sum(spread, d * d)
+    std = np.sqrt(np.true_divide(spread, count))
     return mean.astype(np.float32), np.maximum(std, min_std).astype(np.float32)
+
+
+def _running_sum(carry: np.ndarray | None, chunk: np.ndarray) -> np.ndarray:
+    """carry + chunk[0] + chunk[1] + ..., added in that order."""
+    if len(chunk) == 0:
+        return carry
+    return np.add.reduce(chunk if carry is None else np.concatenate([carry[None], chunk]), axis=0)

@@ -15,7 +15,7 @@ import itertools
 
 import numpy as np
 
-from jaxstyle.data.xia import DataError
+from jaxstyle.data.files import DataError
 
 
 class BalancedSampler:

@@ -12,16 +12,13 @@ import os
 import pathlib
 import re
 
+from jaxstyle.data.files import DataError, bvh_paths
 from jaxstyle.data.labels import ACTIONS, STYLES
 
 NAME_PATTERN = "<style>_<content:02d>_<take:03d>.bvh (e.g. angry_13_000.bvh)"
 _NAME_RE = re.compile(r"^([a-z]+)_(\d{2})_(\d{3})\.bvh$", re.IGNORECASE)
 _CONTENT_RANGES = ((1, 12, "walk"), (13, 15, "run"), (16, 17, "jump"),
                    (18, 21, "punch"), (22, 23, "kick"), (24, 28, "trans"))
-
-
-class DataError(ValueError):
-    """A data folder or file the dataset cannot use; the message says which and what to do."""
 
 
 def content_action(content: int) -> str:
@@ -73,17 +70,5 @@ class ClipFile:
 
 def index_files(data_dir: str | os.PathLike) -> list[ClipFile]:
     """All Xia files of a folder, sorted by name; DataError if it is missing, empty or holds a bad name."""
-    if not data_dir:
-        raise DataError("no data folder given: set --config.data_dir=PATH to a folder of Xia BVH files")
-    folder = pathlib.Path(data_dir)
-    if not folder.exists():
-        raise DataError(f"{folder}: the data folder does not exist; set --config.data_dir to a folder "
-                        f"of Xia BVH files named {NAME_PATTERN}")
-    if not folder.is_dir():
-        raise DataError(f"{folder}: is a file, not a folder; set --config.data_dir to the folder "
-                        "that holds the BVH files")
-    paths = sorted(p for p in folder.iterdir() if p.suffix.lower() == ".bvh" and p.is_file())
-    if not paths:
-        raise DataError(f"{folder}: the folder holds no .bvh files; expected Xia files named "
-                        f"{NAME_PATTERN}")
+    _, paths = bvh_paths(data_dir, f"Xia BVH files named {NAME_PATTERN}")
     return [ClipFile(p, *parse_name(str(p))) for p in paths]

@@ -126,7 +126,6 @@ def train_evaluator(name: str, ds: MotionDataset, cfg, progress: bool = True) ->
     else:  # Park et al.: Adam with L2 weight decay 1e-4, betas (0.99, 0.999)
         tx = optax.chain(optax.add_decayed_weights(float(section.weight_decay)), optax.adam(lr, b1=0.99))
     opt_state = tx.init(params)
-    motion = ds.normalized_windows()
     lengths = ds.lengths.astype(np.int32)
 
     @jax.jit
@@ -149,7 +148,7 @@ def train_evaluator(name: str, ds: MotionDataset, cfg, progress: bool = True) ->
     loss = float("nan")
     for i in range(steps):
         idx = next(batches)
-        params, rest, opt_state, loss = step(params, rest, opt_state, motion[idx], lengths[idx], labels[idx],
+        params, rest, opt_state, loss = step(params, rest, opt_state, ds.motion(idx), lengths[idx], labels[idx],
                                              jax.random.fold_in(key, i))
         if bar is not None:
             bar.update(1)

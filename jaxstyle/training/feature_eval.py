@@ -1,7 +1,8 @@
 """How well the learned features separate the validation split: nearest-class-mean accuracy.
 
 Class means of the L2-normalised pooled features are taken over the training
-windows; every validation window is assigned to the closest mean. Style
+windows; every validation window is assigned to the closest mean (on a large
+dataset, over an evenly spaced subset of ``MAX_WINDOWS`` windows). Style
 features (SF) are scored by style, content features (CF) by action.
 """
 
@@ -16,6 +17,10 @@ from flax import nnx
 from jaxstyle import losses
 from jaxstyle.data import MotionDataset
 from jaxstyle.data.features import nearest_class_mean_accuracy
+
+# Feature separation is measured on at most this many windows (evenly spaced over the dataset), so that
+# its cost stays bounded on a large dataset; smaller datasets are measured on every window.
+MAX_WINDOWS = 16384
 
 
 @functools.lru_cache(maxsize=8)
@@ -41,9 +46,20 @@ def stylizer_features(graphdef, params, motion: np.ndarray, mask: np.ndarray,
     return np.concatenate(sfs), np.concatenate(cfs)
 
 
-def feature_separation(graphdef, params, ds: MotionDataset, motion: np.ndarray) -> dict[str, float]:
+def evaluation_windows(count: int, limit: int = MAX_WINDOWS) -> np.ndarray:
+    """The windows feature separation is measured on: all of them, or `limit` evenly spaced ones."""
+    if count <= limit:
+        return np.arange(count)
+    return np.unique(np.linspace(0, count - 1, limit).round().astype(np.int64))
+
+
+def feature_separation(graphdef, params, ds: MotionDataset, batch: int = 256) -> dict[str, float]:
     """{'style_ncm', 'action_ncm'}: validation accuracy of style features by style, content features by action."""
-    sf, cf = stylizer_features(graphdef, params, motion, ds.mask)
-    train, val = ds.train_indices, ds.val_indices
-    return {"style_ncm": nearest_class_mean_accuracy(sf, ds.style, train, val),
-            "action_ncm": nearest_class_mean_accuracy(cf, ds.action, train, val)}
+    chosen = evaluation_windows(ds.num_windows)
+    parts = [stylizer_features(graphdef, params, ds.motion(idx), ds.mask[idx], batch)
+             for idx in np.array_split(chosen, range(batch, len(chosen), batch))]
+    sf, cf = (np.concatenate(p) for p in zip(*parts))
+    is_val = ds.window_is_val[chosen]
+    train, val = np.flatnonzero(~is_val), np.flatnonzero(is_val)
+    return {"style_ncm": nearest_class_mean_accuracy(sf, ds.style[chosen], train, val),
+            "action_ncm": nearest_class_mean_accuracy(cf, ds.action[chosen], train, val)}

@@ -82,9 +82,10 @@ def train(config: ml_collections.ConfigDict, workdir: str | pathlib.Path) -> dic
     branches = enabled_branches(config)
     mirror_p = float(tc.mirror)
     augment.mirror_flags(int(config.seed), 0, 1, mirror_p)  # rejects a bad probability before any work
-    model_cfg = ModelConfig.from_config(config)
+    ModelConfig.from_config(config)  # rejects bad sizes before any data work
     loss_cfg = LossConfig.from_config(config)
     ds = load_data(config)
+    model_cfg = run_files.model_config(config, ds.actions)
     logging.info("data: %s%s, %d training and %d validation windows (cache %s)", ds.spec.dataset,
                  " (SYNTHETIC)" if ds.spec.dataset == "synthetic" else "", len(ds.train_indices),
                  len(ds.val_indices), "hit" if ds.cache_hit else f"built in {ds.entry}")
@@ -117,8 +118,6 @@ def train(config: ml_collections.ConfigDict, workdir: str | pathlib.Path) -> dic
         train_state = sharding.replicate(restored, mesh)
         logging.info("resumed from %s at step %d", ckpt.directory / str(latest), start)
 
-    motion = ds.normalized_windows()
-    mirrored = ds.normalize(augment.mirror(ds.windows)) if mirror_p > 0 else None
     writer = MetricsWriter(workdir, enabled=jax.process_index() == 0)
     progress = Progress(int(tc.num_steps), start, bool(tc.progress_bar) and jax.process_index() == 0)
     last_good = latest
@@ -129,10 +128,10 @@ def train(config: ml_collections.ConfigDict, workdir: str | pathlib.Path) -> dic
         with jax.set_mesh(mesh):
             for step in range(start, int(tc.num_steps)):
                 idx = sampler.batch(step)
-                x = motion[idx]
-                if mirrored is not None:
+                x = ds.motion(idx)
+                if mirror_p > 0:
                     flip = augment.mirror_flags(int(config.seed), step, len(idx), mirror_p)
-                    x = np.where(flip[:, None, None, None], mirrored[idx], x)
+                    x = np.where(flip[:, None, None, None], ds.normalize(augment.mirror(ds.windows[idx])), x)
                 batch = sharding.shard_batch({"motion": x, "mask": ds.mask[idx],
                                               "style": ds.style[idx], "action": ds.action[idx]}, mesh)
                 values: dict[str, float] = {}
@@ -156,7 +155,7 @@ def train(config: ml_collections.ConfigDict, workdir: str | pathlib.Path) -> dic
                     summary.update(mean)
                     window, tick, tick_step = [], now, done
                 if "stylizer" in branches and (done % int(tc.eval_every) == 0 or done == int(tc.num_steps)):
-                    sep = feature_separation(graphdefs["stylizer"], train_state["stylizer"]["params"], ds, motion)
+                    sep = feature_separation(graphdefs["stylizer"], train_state["stylizer"]["params"], ds)
                     logging.info("step %d  validation nearest-class-mean accuracy: style features by style "
                                  "%.3f, content features by action %.3f", done, sep["style_ncm"], sep["action_ncm"])
                     writer.write(done, {f"eval/{k}": v for k, v in sep.items()})

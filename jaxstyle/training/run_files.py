@@ -1,7 +1,8 @@
 """The files beside the checkpoints that make a run directory self-contained.
 
 <workdir>/config.json     the resolved config
-<workdir>/dataset.json    dataset identity (cache key), settings, label names, standardisation, split
+<workdir>/dataset.json    dataset identity (cache key), settings, label names, standardisation, split,
+                          and the joint map of a folder dataset trained with one
 <workdir>/train.txt, val.txt   the split as file names
 <workdir>/skeleton.bvh    one frame of a training clip's skeleton (the template for BVH output)
 
@@ -18,8 +19,9 @@ from typing import Any
 import ml_collections
 import numpy as np
 
-from jaxstyle import bvh
+from jaxstyle import bvh, retarget
 from jaxstyle.data import MotionDataset, synthetic
+from jaxstyle.models import ModelConfig
 
 # Config sections that must match for a checkpoint to be resumed or evaluated.
 STRUCTURAL = ("model", "data", "dataset")
@@ -27,6 +29,11 @@ STRUCTURAL = ("model", "data", "dataset")
 
 class RunError(ValueError):
     """A run directory that cannot be used; the message says why and what to do."""
+
+
+def model_config(config: ml_collections.ConfigDict, actions) -> ModelConfig:
+    """The networks' sizes: the config's model section and window length, and the data's number of actions."""
+    return dataclasses.replace(ModelConfig.from_config(config), num_actions=len(actions))
 
 
 def write(workdir: pathlib.Path, config: ml_collections.ConfigDict, ds: MotionDataset) -> None:
@@ -42,6 +49,8 @@ def write(workdir: pathlib.Path, config: ml_collections.ConfigDict, ds: MotionDa
         "train_windows": int(len(ds.train_indices)), "val_windows": int(len(ds.val_indices)),
         "synthetic": ds.spec.dataset == "synthetic",
     }
+    if ds.spec.joint_map:
+        info["joint_map"] = retarget.load_map(ds.spec.joint_map)
     (workdir / "dataset.json").write_text(json.dumps(info, indent=1) + "\n")
     (workdir / "train.txt").write_text("".join(f + "\n" for f in ds.train_files))
     (workdir / "val.txt").write_text("".join(f + "\n" for f in ds.val_files))
@@ -50,7 +59,7 @@ def write(workdir: pathlib.Path, config: ml_collections.ConfigDict, ds: MotionDa
 
 def skeleton_template(ds: MotionDataset) -> bvh.Motion:
     """One frame of the skeleton the data came from: a training file, or the synthetic skeleton."""
-    if ds.spec.dataset == "xia":
+    if ds.spec.dataset in ("xia", "folder"):
         first = pathlib.Path(ds.spec.data_dir) / ds.train_files[0]
         return bvh.select_frames(bvh.read(first), slice(0, 1))
     rest = np.zeros((1, len(synthetic.NAMES), 4))
