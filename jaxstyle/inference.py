@@ -12,7 +12,6 @@ NumPy arrays:
 from __future__ import annotations
 
 import dataclasses
-import functools
 import pathlib
 from typing import Any, Callable
 
@@ -21,6 +20,7 @@ import ml_collections
 import numpy as np
 from flax import nnx
 
+from jaxstyle import batching
 from jaxstyle.data import dataset as dataset_lib
 from jaxstyle.models import ModelConfig
 from jaxstyle.training import run_files, state
@@ -90,11 +90,14 @@ class Run:
 
     # -- jitted calls (compiled once per shape) --------------------------------
 
+    def _call(self, branch: str, fn: Callable) -> Callable:
+        """fn(model, *args) of a branch's network as a jitted call of the arrays alone."""
+        self.require(branch)
+        return batching.bound(self.graphdefs[branch], fn, self.params[branch])
+
     def style_code(self, style: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
         """Per-joint style codes [B, J, D] of standardised reference windows [B, T, J, 3]."""
-        self.require("stylizer")
-        return np.asarray(_style_code_fn(self.graphdefs["stylizer"])(self.params["stylizer"], style,
-                                                                     _mask(mask, style)))
+        return np.asarray(self._call("stylizer", _style_code)(style, _mask(mask, style)))
 
     def inject(self, content: np.ndarray, code: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
         """Stylized windows [B, T, J, 3] from standardised content windows and style codes [B, J, D]."""
@@ -102,15 +105,11 @@ class Run:
 
     def content_features(self, content: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
         """Per-frame content features CF [B, T, J, D] of standardised content windows [B, T, J, 3]."""
-        self.require("stylizer")
-        return np.asarray(_content_fn(self.graphdefs["stylizer"])(self.params["stylizer"], content,
-                                                                  _mask(mask, content)))
+        return np.asarray(self._call("stylizer", _content_features)(content, _mask(mask, content)))
 
     def inject_features(self, cf: np.ndarray, code: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
         """Stylized windows [B, T, J, 3] from content features CF [B, T, J, D] and style codes [B, J, D]."""
-        self.require("stylizer")
-        return np.asarray(_inject_cf_fn(self.graphdefs["stylizer"])(self.params["stylizer"], cf, code,
-                                                                    _mask(mask, cf)))
+        return np.asarray(self._call("stylizer", _inject_features)(cf, code, _mask(mask, cf)))
 
     def stylize(self, content: np.ndarray, content_mask: np.ndarray | None, style: np.ndarray,
                 style_mask: np.ndarray | None) -> np.ndarray:
@@ -119,20 +118,18 @@ class Run:
 
     def generate(self, actions: np.ndarray, key: jax.Array, mask: np.ndarray | None = None) -> np.ndarray:
         """Standardised motions [B, T, J, 3] of actions [B]."""
-        self.require("generator")
         actions = np.asarray(actions, np.int32)
         mask = np.ones((len(actions), self.window), bool) if mask is None else mask
-        return np.asarray(_generate_fn(self.graphdefs["generator"])(self.params["generator"], actions, key, mask))
+        return np.asarray(self._call("generator", _generate)(actions, key, mask))
 
     def features(self, motion: np.ndarray, mask: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Pooled style and content features [B, D] (as the contrastive losses see them, before the heads)."""
-        self.require("stylizer")
-        sf, cf = _features_fn(self.graphdefs["stylizer"])(self.params["stylizer"], motion, _mask(mask, motion))
+        sf, cf = self._call("stylizer", _pooled_features)(motion, _mask(mask, motion))
         return np.asarray(sf), np.asarray(cf)
 
 
-# Batch size of the fixed chunks that ``chunked`` feeds to a jitted call.
-CHUNK = 256
+# Rows per batch of ``chunked``.
+CHUNK = batching.BATCH
 
 
 def chunked(fn: Callable[..., np.ndarray], *arrays: np.ndarray, key: jax.Array | None = None,
@@ -141,66 +138,33 @@ def chunked(fn: Callable[..., np.ndarray], *arrays: np.ndarray, key: jax.Array |
 
     With `key`, fn also gets a key of its own per chunk: fold_in(key, chunk number).
     """
-    n = arrays[0].shape[0]
-    out = []
-    for number, start in enumerate(range(0, n, size)):
-        parts = [a[start:start + size] for a in arrays]
-        count = parts[0].shape[0]
-        if count < size:
-            parts = [np.concatenate([p, np.repeat(p[-1:], size - count, axis=0)]) for p in parts]
-        if key is not None:
-            parts.append(jax.random.fold_in(key, number))
-        out.append(np.asarray(fn(*parts))[:count])
-    return np.concatenate(out)
+    return batching.over_batches(fn, *arrays, size=size, key=key)
 
 
 def _mask(mask, x):
     return np.ones(x.shape[:2], bool) if mask is None else np.asarray(mask, bool)
 
 
-@functools.lru_cache(maxsize=8)
-def _style_code_fn(graphdef):
-    @jax.jit
-    def fn(params, x, m):
-        model = nnx.merge(graphdef, params, copy=True)
-        return model.style_code(model.style_features(x, m), m)
-    return fn
+# The functions of a network that Run calls (module level: each is a key of batching.model_call's cache).
+
+def _style_code(model, x, m):
+    return model.style_code(model.style_features(x, m), m)
 
 
-@functools.lru_cache(maxsize=8)
-def _content_fn(graphdef):
-    @jax.jit
-    def fn(params, x, m):
-        model = nnx.merge(graphdef, params, copy=True)
-        return model.content_features(x, m)
-    return fn
+def _content_features(model, x, m):
+    return model.content_features(x, m)
 
 
-@functools.lru_cache(maxsize=8)
-def _inject_cf_fn(graphdef):
-    @jax.jit
-    def fn(params, cf, code, m):
-        model = nnx.merge(graphdef, params, copy=True)
-        return model.inject(cf, code, m)
-    return fn
+def _inject_features(model, cf, code, m):
+    return model.inject(cf, code, m)
 
 
-@functools.lru_cache(maxsize=8)
-def _generate_fn(graphdef):
-    @jax.jit
-    def fn(params, actions, key, m):
-        model = nnx.merge(graphdef, params, copy=True)
-        return model.sample(actions, key, m.shape[1], m)
-    return fn
+def _generate(model, actions, key, m):
+    return model.sample(actions, key, m.shape[1], m)
 
 
-@functools.lru_cache(maxsize=8)
-def _features_fn(graphdef):
-    @jax.jit
-    def fn(params, x, m):
-        model = nnx.merge(graphdef, params, copy=True)
-        return model.pooled(model.style_features(x, m), m), model.pooled(model.content_features(x, m), m)
-    return fn
+def _pooled_features(model, x, m):
+    return model.pooled(model.style_features(x, m), m), model.pooled(model.content_features(x, m), m)
 
 
 def load_run(workdir: str | pathlib.Path, step: int | None = None) -> Run:

@@ -7,38 +7,27 @@ features (SF) are scored by style, content features (CF) by action.
 
 from __future__ import annotations
 
-import functools
-
-import jax
 import numpy as np
-from flax import nnx
 
-from jaxstyle import losses
+from jaxstyle import batching, losses
 from jaxstyle.data import MotionDataset
 from jaxstyle.data.features import nearest_class_mean_accuracy
 
 
-@functools.lru_cache(maxsize=8)
-def _features_fn(graphdef: nnx.GraphDef):
-    @jax.jit
-    def features(params, x, m):
-        model = nnx.merge(graphdef, params, copy=True)
-        sf = losses.l2_normalize(model.pooled(model.style_features(x, m), m))
-        cf = losses.l2_normalize(model.pooled(model.content_features(x, m), m))
-        return sf, cf
-    return features
+def _normalized_features(model, x, m):
+    sf = losses.l2_normalize(model.pooled(model.style_features(x, m), m))
+    cf = losses.l2_normalize(model.pooled(model.content_features(x, m), m))
+    return sf, cf
 
 
 def stylizer_features(graphdef, params, motion: np.ndarray, mask: np.ndarray,
-                      batch: int = 256) -> tuple[np.ndarray, np.ndarray]:
-    """Pooled, normalised style and content features [N, D] of standardised windows [N, T, J, 3]."""
-    fn = _features_fn(graphdef)
-    sfs, cfs = [], []
-    for start in range(0, motion.shape[0], batch):
-        sf, cf = fn(params, motion[start:start + batch], mask[start:start + batch])
-        sfs.append(np.asarray(sf))
-        cfs.append(np.asarray(cf))
-    return np.concatenate(sfs), np.concatenate(cfs)
+                      batch: int = batching.BATCH) -> tuple[np.ndarray, np.ndarray]:
+    """Pooled, normalised style and content features [N, D] of standardised windows [N, T, J, 3].
+
+    The windows go in near-equal batches of at most `batch` (one shape for a given N).
+    """
+    call = batching.bound(graphdef, _normalized_features, params)
+    return batching.over_batches(call, motion, mask, size=batching.even_size(len(motion), batch))
 
 
 def feature_separation(graphdef, params, ds: MotionDataset, motion: np.ndarray) -> dict[str, float]:

@@ -1,0 +1,77 @@
+"""One way to call a network on many windows: one jitted call per (network, function), fixed-size batches.
+
+``model_call(graphdef, fn)`` is ``fn(model, *args)`` jitted as ``call(states, *args)``,
+where ``states`` is the tuple of nnx states that, merged with ``graphdef``, give
+the model. It is cached per (graphdef, fn), so every caller of the same function
+of the same network shares one jitted object, which compiles once per input shape.
+
+``over_batches(call, *arrays, size=...)`` feeds the leading axis of the arrays
+to ``call`` in batches of ``size`` rows, the last one padded by repeating its
+last row, so that ``call`` sees a single shape however many rows there are.
+Every batch is dispatched before any result is fetched, so the host slices the
+next batch while the previous one runs.
+"""
+
+from __future__ import annotations
+
+import functools
+from typing import Any, Callable
+
+import jax
+import numpy as np
+from flax import nnx
+
+# Rows per batch when the caller does not say.
+BATCH = 256
+
+
+@functools.lru_cache(maxsize=64)
+def model_call(graphdef: nnx.GraphDef, fn: Callable[..., Any]) -> Callable[..., Any]:
+    """fn(model, *args) as a jitted call(states, *args); `fn` must be a module-level function (it is a cache key)."""
+
+    @jax.jit
+    def call(states: tuple, *args):
+        return fn(nnx.merge(graphdef, *states, copy=True), *args)
+
+    return call
+
+
+def bound(graphdef: nnx.GraphDef, fn: Callable[..., Any], *states) -> Callable[..., Any]:
+    """model_call(graphdef, fn) with its states given: a jitted call of the arrays alone."""
+    return functools.partial(model_call(graphdef, fn), states)
+
+
+def even_size(rows: int, most: int = BATCH, multiple: int = 8) -> int:
+    """Rows per batch that split `rows` into the fewest batches of at most `most` with the least padding.
+
+    Rounded up to a multiple of `multiple` (so that nearby row counts share a shape), never above `most`.
+    """
+    batches = max(1, -(-rows // most))
+    per = -(-rows // batches)
+    return min(most, -(-per // multiple) * multiple)
+
+
+def over_batches(call: Callable[..., Any], *arrays: np.ndarray, size: int = BATCH,
+                 key: jax.Array | None = None) -> Any:
+    """call(*batch) over fixed-size batches of the arrays' leading axis, concatenated (NumPy arrays).
+
+    `call` returns an array or a pytree of arrays with the batch as leading axis.
+    With `key`, call also gets a key of its own per batch: fold_in(key, batch number).
+    """
+    if size < 1:
+        raise ValueError(f"the batch size must be positive, got {size}")
+    n = len(arrays[0])
+    if n == 0:
+        raise ValueError("over_batches needs at least one row")
+    outputs = []
+    for number, start in enumerate(range(0, n, size)):
+        parts = [np.asarray(a[start:start + size]) for a in arrays]
+        count = len(parts[0])
+        if count < size:  # pad to the one batch shape: one compilation for every call
+            parts = [np.concatenate([p, np.repeat(p[-1:], size - count, axis=0)]) for p in parts]
+        if key is not None:
+            parts.append(jax.random.fold_in(key, number))
+        outputs.append((count, call(*parts)))
+    fetched = jax.device_get([out for _, out in outputs])
+    cut = [jax.tree.map(lambda x, c=count: np.asarray(x)[:c], out) for (count, _), out in zip(outputs, fetched)]
+    return jax.tree.map(lambda *xs: np.concatenate(xs), *cut)
