@@ -191,10 +191,103 @@ def target_points(rotations: Array, local_positions: Array, parents: Sequence[in
     return jnp.take(gpos, idx, axis=-2) + quat.mul_vec(jnp.take(grot, idx, axis=-2), points)
 
 
+def _anchors(parents: tuple[int, ...], joints: tuple[int, ...], points: np.ndarray) -> list[list[int]]:
+    """For each joint, the targets that its rotation moves first: the nearest targeted points below it.
+
+    A joint whose own position is a target (point zero) stops the walk down its
+    branch: the joints below it are fitted by that joint's rotation, not by its parent's.
+    """
+    n = len(parents)
+    stops = {j for j, p in zip(joints, points) if not np.any(p)}
+    children = [[c for c in range(n) if parents[c] == j] for j in range(n)]
+    out = []
+    for j in range(n):
+        found = [k for k, (t, p) in enumerate(zip(joints, points)) if t == j and np.any(p)]
+        stack = list(children[j])
+        while stack:
+            c = stack.pop()
+            found += [k for k, (t, p) in enumerate(zip(joints, points)) if t == c and (not np.any(p) or c not in stops)]
+            if c not in stops:
+                stack += children[c]
+        out.append(sorted(found))
+    return out
+
+
+def _wahba(source: np.ndarray, target: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """Rotations [F, 3, 3] taking vectors source [F, K, 3] closest onto target [F, K, 3] (weights [F, K]).
+
+    A small pull towards the identity makes a single vector well posed: it is
+    turned onto its target by the shortest arc, its twist kept.
+    """
+    b = np.einsum("fk,fki,fkj->fij", weights, target, source)
+    scale = np.einsum("fk,fk->f", weights, np.linalg.norm(source, axis=-1) * np.linalg.norm(target, axis=-1))
+    b = b + 1e-3 * (scale + 1e-12)[:, None, None] * np.eye(3)
+    u, _, vt = np.linalg.svd(b)
+    d = np.sign(np.linalg.det(u @ vt))
+    return u @ (np.eye(3) * np.stack([np.ones_like(d), np.ones_like(d), d], -1)[:, None, :]) @ vt
+
+
+def fit_rotations(targets: np.ndarray, init_rotations: np.ndarray, local_positions: np.ndarray,
+                  parents: Sequence[int], joints: Sequence[int], points: np.ndarray,
+                  weights: np.ndarray | None = None) -> np.ndarray:
+    """A closed-form warm start for ``inverse_kinematics``: local rotations [F, J, 4] (NumPy).
+
+    Joint by joint from the root down, each joint's rotation is turned so that
+    the nearest targeted points below it point at their targets (the best
+    rotation of Wahba's problem, by SVD); joints below keep their local
+    rotations from `init_rotations` until their turn. Bone lengths are those of
+    the skeleton, so only the lengths of the targets are left for the
+    iterative solver to reconcile.
+    """
+    parents = tuple(int(p) for p in parents)
+    joints = tuple(int(j) for j in joints)
+    points = np.asarray(points, np.float64)
+    targets = np.asarray(targets, np.float64)
+    weights = np.ones(targets.shape[:2]) if weights is None else np.asarray(weights, np.float64)
+    rotations = quat.normalize(np.asarray(init_rotations, np.float64)).copy()
+    grot, gpos = fk(rotations, np.asarray(local_positions, np.float64), parents)
+    idx = np.asarray(joints)
+    below = _subtrees(parents)
+    for j, anchor in enumerate(_anchors(parents, joints, points)):
+        if not anchor:
+            continue
+        reached = gpos[:, idx[anchor]] + quat.mul_vec(grot[:, idx[anchor]], points[anchor])
+        pivot = gpos[:, j:j + 1]
+        if len(anchor) == 1:  # the shortest arc (what _wahba tends to for one vector), much cheaper
+            turn = quat.between(reached[:, 0] - pivot[:, 0], targets[:, anchor[0]] - pivot[:, 0])
+        else:
+            turn = quat.from_matrix(_wahba(reached - pivot, targets[:, anchor] - pivot, weights[:, anchor]))
+        parent_rot = grot[:, parents[j]] if parents[j] >= 0 else quat.identity((len(turn),), np.float64)
+        sub = below[j]  # the joint and everything below it turn about the joint
+        grot[:, sub] = quat.mul(turn[:, None], grot[:, sub])
+        gpos[:, sub] = pivot + quat.mul_vec(turn[:, None], gpos[:, sub] - pivot)
+        rotations[:, j] = quat.mul(quat.inv(parent_rot), grot[:, j])
+    return rotations
+
+
+@functools.lru_cache(maxsize=None)
+def _subtrees(parents: tuple[int, ...]) -> tuple[np.ndarray, ...]:
+    """For each joint, the indices of the joint and all its descendants."""
+    below = [[j] for j in range(len(parents))]
+    for j in reversed(range(len(parents))):
+        if parents[j] >= 0:
+            below[parents[j]] += below[j]
+    return tuple(np.asarray(sorted(b)) for b in below)
+
+
+def bucket_frames(frames: int, minimum: int = 32) -> int:
+    """The frame count an IK problem is padded to: a quarter-octave step, so one compile serves many lengths."""
+    if frames <= minimum:
+        return minimum
+    step = 2 ** (int(np.log2(frames)) - 2)
+    return -(-frames // step) * step
+
+
 def inverse_kinematics(targets: np.ndarray, init_rotations: np.ndarray, local_positions: np.ndarray,
                        parents: Sequence[int], joints: Sequence[int], points: np.ndarray | None = None,
-                       *, scale: float, steps: int = 200, learning_rate: float = 0.02,
-                       smoothness: float = 0.1, prior: float = 1e-3, method: str = "lbfgs") -> IKResult:
+                       *, scale: float, steps: int = 200, weights: np.ndarray | None = None,
+                       learning_rate: float = 0.02, smoothness: float = 0.1, prior: float = 1e-3,
+                       method: str = "lbfgs") -> IKResult:
     """Local rotations and root positions whose FK puts joint points on the targets.
 
     Gradient descent through ``fk`` on one whole clip at once: optax's L-BFGS
@@ -203,16 +296,19 @@ def inverse_kinematics(targets: np.ndarray, init_rotations: np.ndarray, local_po
     ``learning_rate`` is its first step). The bone lengths stay those
     of the skeleton (``local_positions``); only rotations and the root
     translation move. Rotations are free 4-vectors normalised inside FK, with
-    a penalty that keeps their length near one.
+    a penalty that keeps their length near one. The clip is padded to
+    ``bucket_frames`` frames (weight zero), so clips of similar lengths share one compile.
 
     Args:
       targets: [F, K, 3] target positions.
-      init_rotations: [F, J, 4] warm start (for example the content clip's own rotations).
+      init_rotations: [F, J, 4] warm start (for example ``fit_rotations`` of the content's own rotations).
       local_positions: [F, J, 3] local translations; the root's row is the start of its trajectory.
       parents: parent of every joint.
       joints: for each target, the joint it belongs to.
       points: [K, 3] the target's point in its joint's frame (zeros: the joint itself).
       scale: a length that makes errors unitless (the skeleton's height).
+      steps: solver iterations.
+      weights: [F, K] weight of each target's squared error (default ones), e.g. more for planted feet.
       smoothness: weight of the squared second difference over time of the rotations
         and of the root trajectory (per unit height).
       prior: weight of staying near the warm start (keeps twists and joints
@@ -226,29 +322,40 @@ def inverse_kinematics(targets: np.ndarray, init_rotations: np.ndarray, local_po
     if init_rotations.shape[0] != frames or local_positions.shape[0] != frames:
         raise ValueError(f"targets have {frames} frames, the warm start {init_rotations.shape[0]} and the "
                          f"translations {local_positions.shape[0]}")
+    weights = np.ones((frames, k), np.float32) if weights is None else np.asarray(weights, np.float32)
+    if weights.shape != (frames, k):
+        raise ValueError(f"weights have shape {weights.shape}, the targets need ({frames}, {k})")
     points = np.zeros((k, 3), np.float32) if points is None else np.asarray(points, np.float32)
     parents = tuple(int(p) for p in parents)
     joints = tuple(int(j) for j in joints)
     q0 = quat.unroll(quat.normalize(np.asarray(init_rotations, np.float64)), axis=0).astype(np.float32)
-    lpos = np.asarray(local_positions, np.float32)
+    padded = bucket_frames(frames)
+
+    def pad(x):
+        return np.concatenate([x, np.repeat(x[-1:], padded - frames, axis=0)]) if padded > frames else x
+
     roots = tuple(j for j, p in enumerate(parents) if p < 0)
-    result = _solve_ik(jnp.asarray(targets), jnp.asarray(q0), jnp.asarray(lpos), jnp.asarray(points),
-                       jnp.float32(scale), parents=parents, joints=joints, roots=roots, steps=int(steps),
-                       learning_rate=float(learning_rate), smoothness=float(smoothness), prior=float(prior),
-                       method=method)
-    rot, lpos_out, errors = (np.asarray(x) for x in result)
+    weights = np.concatenate([weights, np.zeros((padded - frames, k), np.float32)])
+    # NumPy in: jit transfers them without compiling a conversion per shape
+    arrays = [pad(x) for x in (targets, q0, np.asarray(local_positions, np.float32))]
+    scalars = [np.int32(frames), np.int32(steps)] + [np.float32(x) for x in (learning_rate, smoothness, prior)]
+    result = _solve_ik(*arrays, weights, points, np.float32(scale), *scalars,
+                       parents=parents, joints=joints, roots=roots, method=method)
+    rot, lpos_out, errors = (np.asarray(x)[:frames] for x in result)
     rotations = quat.unroll(quat.normalize(rot.astype(np.float64)), axis=0)
     return IKResult(rotations=rotations, root_positions=lpos_out[:, roots[0]].astype(np.float64),
                     errors=errors.astype(np.float64))
 
 
-@functools.partial(jax.jit, static_argnames=("parents", "joints", "roots", "steps", "learning_rate",
-                                             "smoothness", "prior", "method"))
-def _solve_ik(targets, q0, lpos, points, scale, *, parents, joints, roots, steps, learning_rate,
-              smoothness, prior, method):
+@functools.partial(jax.jit, static_argnames=("parents", "joints", "roots", "method"))
+def _solve_ik(targets, q0, lpos, weights, points, scale, frames, steps, learning_rate, smoothness, prior, *,
+              parents, joints, roots, method):
+    """The solver on a padded clip: frames (the real ones), steps and the weights are traced, so changing
+    them does not recompile; frames past `frames` take no part in the smoothness terms."""
     import optax  # imported here so that FK users do not pay for optax
 
     root_idx = jnp.asarray(roots)
+    smooth_mask = (jnp.arange(targets.shape[0] - 2) + 2 < frames)[:, None, None].astype(targets.dtype)
 
     def unpack(params):
         rot = quat.normalize(params["rot"])
@@ -257,42 +364,41 @@ def _solve_ik(targets, q0, lpos, points, scale, *, parents, joints, roots, steps
 
     # Sums over frames (not means), so that a parameter's gradient does not shrink with the clip's
     # length; with Adam's eps this keeps a warm start that already fits from drifting on float noise.
-    def loss_fn(params):
+    def objective(params):
         rot, local = unpack(params)
         reached = target_points(rot, local, parents, joints, points)
-        loss = jnp.sum((reached - targets) ** 2) / scale ** 2
-        if smoothness and rot.shape[0] > 2:
-            acc = rot[2:] - 2 * rot[1:-1] + rot[:-2]
-            root_acc = params["root"][2:] - 2 * params["root"][1:-1] + params["root"][:-2]
-            loss += smoothness * (jnp.sum(acc ** 2) + jnp.sum(root_acc ** 2))
-        if prior:
-            loss += prior * jnp.sum((rot - q0) ** 2)
-        return loss
-
-    def objective(params):  # unit quaternion length is free in FK; pin it so the problem is well posed
-        return loss_fn(params) + jnp.sum((jnp.sum(params["rot"] ** 2, -1) - 1.0) ** 2)
+        loss = jnp.sum(weights * jnp.sum((reached - targets) ** 2, axis=-1)) / scale ** 2
+        acc = rot[2:] - 2 * rot[1:-1] + rot[:-2]
+        root_acc = params["root"][2:] - 2 * params["root"][1:-1] + params["root"][:-2]
+        loss += smoothness * (jnp.sum(smooth_mask * acc ** 2) + jnp.sum(smooth_mask * root_acc ** 2))
+        loss += prior * jnp.sum((rot - q0) ** 2)
+        # unit quaternion length is free in FK; pin it so the problem is well posed
+        return loss + jnp.sum((jnp.sum(params["rot"] ** 2, -1) - 1.0) ** 2)
 
     params = {"rot": q0, "root": jnp.zeros(lpos[:, root_idx].shape, lpos.dtype)}
     if method == "lbfgs":
         tx = optax.lbfgs()
         value_and_grad = optax.value_and_grad_from_state(objective)
 
-        def step(carry, _):
+        def step(_, carry):
             params, opt_state = carry
             value, grads = value_and_grad(params, state=opt_state)
             updates, opt_state = tx.update(grads, opt_state, params, value=value, grad=grads,
                                            value_fn=objective)
-            return (optax.apply_updates(params, updates), opt_state), None
+            return optax.apply_updates(params, updates), opt_state
     else:
-        tx = optax.adam(optax.cosine_decay_schedule(learning_rate, max(steps, 1), alpha=0.01), eps=1e-6)
+        def rate(count):  # cosine decay from learning_rate to 1 % of it over the steps
+            progress = jnp.minimum(count / jnp.maximum(steps, 1), 1.0)
+            return -learning_rate * (0.01 + 0.99 * 0.5 * (1.0 + jnp.cos(jnp.pi * progress)))
 
-        def step(carry, _):
+        tx = optax.chain(optax.scale_by_adam(eps=1e-6), optax.scale_by_schedule(rate))
+
+        def step(_, carry):
             params, opt_state = carry
-            grads = jax.grad(objective)(params)
-            updates, opt_state = tx.update(grads, opt_state, params)
-            return (optax.apply_updates(params, updates), opt_state), None
+            updates, opt_state = tx.update(jax.grad(objective)(params), opt_state, params)
+            return optax.apply_updates(params, updates), opt_state
 
-    (params, _), _ = jax.lax.scan(step, (params, tx.init(params)), None, length=steps)
+    params, _ = jax.lax.fori_loop(0, steps, step, (params, tx.init(params)))
     rot, local = unpack(params)
     errors = jnp.linalg.norm(target_points(rot, local, parents, joints, points) - targets, axis=-1)
     return rot, local, errors
