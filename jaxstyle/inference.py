@@ -1,8 +1,9 @@
 """A trained run, loaded from its directory alone: networks, standardisation, labels, jitted calls.
 
 ``load_run(DIR)`` reads config.json and dataset.json, restores the latest
-checkpoint (read-only) and returns a ``Run`` whose methods take and return
-NumPy arrays:
+checkpoint (read-only) and returns a ``Run``; ``load_pretrained()`` returns the
+model bundled with the package (parameters only, see ``jaxstyle/pretrained``)
+as the same kind of ``Run``. Its methods take and return NumPy arrays:
 
 * ``stylize(content, content_mask, style, style_mask)``: standardised windows -> stylized windows;
 * ``generate(actions, key, mask=None)``: motions of the given actions (z ~ N(0, I));
@@ -13,6 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import json
 import pathlib
 from typing import Any, Callable
 
@@ -24,8 +26,6 @@ from flax import nnx
 from jaxstyle.data import dataset as dataset_lib
 from jaxstyle.models import ModelConfig
 from jaxstyle.training import run_files, state
-from jaxstyle.training.checkpoint import Checkpoints
-from jaxstyle.training.steps import make_optimizer
 from jaxstyle.training.run_files import RunError
 
 
@@ -203,8 +203,24 @@ def _features_fn(graphdef):
     return fn
 
 
+def _abstract_branches(config: ml_collections.ConfigDict, source: pathlib.Path):
+    """Graph definitions and parameter shapes {branch: ...} of the branches a config trains."""
+    try:
+        model_cfg = ModelConfig.from_config(config)
+        branches = [b for b in state.BRANCHES if bool(config.train[b])]
+    except (AttributeError, KeyError, ValueError, TypeError) as e:
+        raise RunError(f"{source}: not a config this version can read ({e})") from None
+    graphdefs, abstracts = {}, {}
+    for branch in branches:
+        graphdefs[branch], abstracts[branch] = state.abstract(branch, model_cfg)
+    return graphdefs, abstracts
+
+
 def load_run(workdir: str | pathlib.Path, step: int | None = None) -> Run:
     """The run in `workdir` at its latest checkpoint (or `step`); RunError with the reason otherwise."""
+    from jaxstyle.training.checkpoint import Checkpoints  # orbax: only runs read from checkpoints need it
+    from jaxstyle.training.steps import make_optimizer
+
     workdir = pathlib.Path(workdir)
     if not workdir.is_dir():
         raise RunError(f"{workdir}: no such directory; pass the --workdir of a training run")
@@ -214,16 +230,13 @@ def load_run(workdir: str | pathlib.Path, step: int | None = None) -> Run:
                        f"`python train.py --config ... --workdir {workdir}`")
     config = run_files.read_config(workdir)
     info = run_files.read_dataset_info(workdir)
+    graphdefs, abstracts = _abstract_branches(config, workdir / "config.json")
     try:
-        model_cfg = ModelConfig.from_config(config)
-        branches = [b for b in state.BRANCHES if bool(config.train[b])]
         tx = make_optimizer(float(config.train.learning_rate), float(config.train.grad_clip))
     except (AttributeError, KeyError, ValueError, TypeError) as e:
         raise RunError(f"{workdir / 'config.json'}: not a config this version can read ({e})") from None
-    graphdefs, target = {}, {"step": np.asarray(0, np.int64)}
-    for branch in branches:
-        graphdef, abstract = state.abstract(branch, model_cfg)
-        graphdefs[branch] = graphdef
+    target = {"step": np.asarray(0, np.int64)}
+    for branch, abstract in abstracts.items():
         target[branch] = {"params": abstract, "opt_state": jax.eval_shape(tx.init, abstract)}
     ckpt = Checkpoints(workdir, read_only=True)
     try:
@@ -237,9 +250,78 @@ def load_run(workdir: str | pathlib.Path, step: int | None = None) -> Run:
                            f"({type(e).__name__}: {str(e)[:200]})") from None
     finally:
         ckpt.close()
-    params = {b: restored[b]["params"] for b in branches}
+    params = {b: restored[b]["params"] for b in abstracts}
     return Run(workdir=workdir, config=config, info=info, step=int(restored["step"]),
                graphdefs=graphdefs, params=params)
+
+
+# -- the bundled model ---------------------------------------------------------------
+# jaxstyle/pretrained holds parameters only (PARAMS_FILE), a card (CARD_FILE: config, data, split,
+# standardisation, step, version, validation figures) and the skeleton in its rest pose; it is
+# written from a run directory by ``python -m jaxstyle.export``.
+
+PARAMS_FILE, CARD_FILE, SKELETON_FILE = "params.npz", "card.json", "skeleton.bvh"
+
+
+def pretrained_dir() -> pathlib.Path:
+    """The folder of the bundled model inside the installed package."""
+    return pathlib.Path(__file__).resolve().parent / "pretrained"
+
+
+def param_key(branch: str, path) -> str:
+    """The name of one parameter array in PARAMS_FILE, e.g. 'stylizer/style_injector/out/kernel/value'."""
+    return branch + "/" + jax.tree_util.keystr(tuple(path), simple=True, separator="/")
+
+
+def flat_params(params: dict[str, nnx.State]) -> dict[str, np.ndarray]:
+    """Every parameter array of a run by its ``param_key``."""
+    return {param_key(branch, path): np.asarray(leaf) for branch, tree in params.items()
+            for path, leaf in jax.tree_util.tree_leaves_with_path(tree)}
+
+
+def read_card(directory: str | pathlib.Path) -> dict[str, Any]:
+    """The card of an exported model; RunError when it is missing or damaged."""
+    path = pathlib.Path(directory) / CARD_FILE
+    if not path.is_file():
+        raise RunError(f"{directory}: no {CARD_FILE}; this is not an exported model (write one with "
+                       "`python -m jaxstyle.export --ckpt RUN_DIR`)")
+    try:
+        card = json.loads(path.read_text())
+    except json.JSONDecodeError as e:
+        raise RunError(f"{path}:{e.lineno}: the card is damaged ({e.msg})") from None
+    missing = [k for k in ("config", "dataset", "step") if not isinstance(card, dict) or k not in card]
+    if missing:
+        raise RunError(f"{path}: the card lacks {', '.join(missing)}; export the model again")
+    return card
+
+
+def load_pretrained(directory: str | pathlib.Path | None = None) -> Run:
+    """The bundled model (or an exported one in `directory`) as a Run that ``transfer.stylize`` accepts."""
+    directory = pretrained_dir() if directory is None else pathlib.Path(directory)
+    card = read_card(directory)
+    config = ml_collections.ConfigDict(card["config"])
+    graphdefs, abstracts = _abstract_branches(config, directory / CARD_FILE)
+    path = directory / PARAMS_FILE
+    try:
+        with np.load(path, allow_pickle=False) as npz:
+            arrays = {k: npz[k] for k in npz.files}
+    except (OSError, ValueError, EOFError) as e:
+        raise RunError(f"{path}: cannot read the parameters ({e})") from None
+    params = {b: jax.tree_util.tree_map_with_path(functools.partial(_param, arrays, path, b), abstract)
+              for b, abstract in abstracts.items()}
+    return Run(workdir=directory, config=config, info=card["dataset"], step=int(card["step"]),
+               graphdefs=graphdefs, params=params)
+
+
+def _param(arrays: dict[str, np.ndarray], source: pathlib.Path, branch: str, path, leaf) -> jax.Array:
+    key = param_key(branch, path)
+    if key not in arrays:
+        raise RunError(f"{source}: has no parameter {key!r}; it was exported from another model version")
+    value = arrays[key]
+    if value.shape != tuple(leaf.shape) or value.dtype != leaf.dtype:
+        raise RunError(f"{source}: parameter {key!r} is {value.dtype}{list(value.shape)}, the config "
+                       f"needs {leaf.dtype}{list(leaf.shape)}")
+    return jax.device_put(value)  # (jnp.asarray would compile a conversion for every shape)
 
 
 def dataset_spec(run: Run) -> dataset_lib.DataSpec:
