@@ -1,14 +1,20 @@
 """The command line for a trained run: ``python -m jaxstyle stylize|generate`` (also ``jaxstyle ...``).
 
-    python -m jaxstyle stylize --ckpt runs/xia --content IN.bvh --style REF.bvh --out OUT.bvh [--render]
-    python -m jaxstyle generate --ckpt runs/xia --action walk --style REF.bvh --n 4 --out DIR [--render]
+    python -m jaxstyle stylize --content IN.bvh --style REF.bvh --out OUT.bvh [--ckpt runs/xia] [--render]
+    python -m jaxstyle generate --action walk --style REF.bvh --n 4 --out DIR [--ckpt runs/xia] [--render]
 
-Each writes BVH on a file skeleton (the content's for ``stylize``, the
-reference's for ``generate``), the predicted 21-joint positions as ``.npy``
-([frames, 21, 3], in the BVH's units and frames), and with ``--render`` a
-side-by-side animation (GIF; MP4 too where ffmpeg is installed). Outputs are
-staged and moved into place only when everything succeeded, so a failure
-leaves no partial file behind. Bad input ends in one ``error:`` line.
+Without ``--ckpt`` the model bundled with the package is used
+(``jaxstyle.inference.load_pretrained``). Each writes BVH on a file skeleton
+(the content's for ``stylize``, the reference's for ``generate``), the
+predicted 21-joint positions as ``.npy`` ([frames, 21, 3], in the BVH's units
+and frames), and with ``--render`` a side-by-side animation (GIF; MP4 too where
+ffmpeg is installed). ``stylize`` keeps the feet planted where the content's
+feet were (``--no-plant`` writes the prediction as it is) and prints the foot
+skate of the content, the prediction and the written BVH. Outputs are staged
+and moved into place only when everything succeeded, so a failure leaves no
+partial file behind. Bad input ends in one ``error:`` line. Compiled programs
+are kept in JAX's persistent cache (``jaxstyle.compilation_cache``), so a
+second run starts in seconds.
 """
 
 from __future__ import annotations
@@ -25,10 +31,10 @@ from typing import Iterator
 
 import numpy as np
 
-from jaxstyle import bvh, render, retarget
+from jaxstyle import bvh, retarget
 from jaxstyle.training.run_files import RunError
 
-DESCRIPTION = "Apply a trained jaxstyle run to BVH files."
+DESCRIPTION = "Apply a trained jaxstyle run (or the bundled model) to BVH files."
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -36,12 +42,16 @@ def _parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True, metavar="{stylize,generate}")
 
     def common(q):
-        q.add_argument("--ckpt", required=True, help="run directory written by train.py")
-        q.add_argument("--step", type=int, default=None, help="checkpoint step (default: the latest)")
+        q.add_argument("--ckpt", default=None,
+                       help="run directory written by train.py, or a folder written by python -m jaxstyle.export "
+                            "(default: the model bundled with the package)")
+        q.add_argument("--step", type=int, default=None, help="checkpoint step of --ckpt (default: the latest)")
         q.add_argument("--style-map", default=None,
                        help="JSON joint map {model joint: file joint} for the style reference's skeleton")
         q.add_argument("--render", action="store_true", help="also write a side-by-side animation")
-        q.add_argument("--ik-steps", type=int, default=200, help="inverse-kinematics iterations (default 200)")
+        q.add_argument("--ik-steps", type=int, default=None,
+                       help="inverse-kinematics iterations after the closed-form fit "
+                            "(default: jaxstyle.transfer.IK_STEPS)")
 
     s = sub.add_parser("stylize", help="the content clip in the style of a reference clip")
     common(s)
@@ -49,6 +59,8 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--style", required=True, help="style reference BVH")
     s.add_argument("--out", required=True, help="output BVH path (the .npy and renders go beside it)")
     s.add_argument("--content-map", default=None, help="JSON joint map for the content's skeleton")
+    s.add_argument("--no-plant", action="store_true",
+                   help="do not hold the feet still where the content's feet are planted")
 
     g = sub.add_parser("generate", help="N motions of an action label in the style of a reference clip")
     common(g)
@@ -64,7 +76,8 @@ def _parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     logging.getLogger("absl").setLevel(logging.ERROR)  # orbax's read-only notices
-    from jaxstyle import transfer  # heavy imports after argument checks
+    from jaxstyle import compilation_cache, transfer  # heavy imports after argument checks
+    compilation_cache.enable()
     try:
         if args.command == "stylize":
             _stylize(args)
@@ -85,8 +98,26 @@ def _joint_map(path: str | None) -> dict[str, str] | None:
 
 
 def _load_run(args):
-    from jaxstyle.inference import load_run
-    return load_run(args.ckpt, args.step)
+    from jaxstyle import inference
+    if args.ckpt is None:
+        if args.step is not None:
+            raise _UsageError("--step picks a checkpoint of --ckpt; the bundled model has one step")
+        return inference.load_pretrained()
+    exported = pathlib.Path(args.ckpt) / inference.CARD_FILE
+    if exported.is_file() and not (pathlib.Path(args.ckpt) / "checkpoints").is_dir():
+        if args.step is not None:
+            raise _UsageError(f"--step: {args.ckpt} is an exported model, it has one step")
+        return inference.load_pretrained(args.ckpt)
+    return inference.load_run(args.ckpt, args.step)
+
+
+def _describe(run) -> str:
+    """Which model runs: the run directory and step, or the bundled model's card note."""
+    from jaxstyle import inference
+    if (run.workdir / inference.CARD_FILE).is_file():
+        note = inference.read_card(run.workdir).get("note") or "exported model"
+        return f"model {run.workdir} (step {run.step}; {note})"
+    return f"run {run.workdir} (step {run.step})"
 
 
 @contextlib.contextmanager
@@ -102,45 +133,65 @@ def _staging(directory: pathlib.Path) -> Iterator[pathlib.Path]:
         shutil.rmtree(tmp, ignore_errors=True)
 
 
-def _check_written(path: pathlib.Path, targets: np.ndarray, joints, points, height: float) -> tuple[float, float]:
-    """Reads a written BVH back and measures its model-joint positions against the targets (relative to height)."""
-    written = bvh.read(path)
-    reached = retarget.place_points(*bvh.world_transforms(written), joints, points)
+def _read_back(path: pathlib.Path, joints, points) -> np.ndarray:
+    """The model-joint positions [F, 21, 3] of a written BVH, read back from the file."""
+    return retarget.place_points(*bvh.world_transforms(bvh.read(path)), joints, points)
+
+
+def _fit(reached: np.ndarray, targets: np.ndarray, height: float) -> tuple[float, float]:
+    """Mean and max distance of reached positions from targets, relative to height."""
     error = np.linalg.norm(reached - targets, axis=-1) / height
     return float(error.mean()), float(error.max())
 
 
-def _stylize(args) -> None:
+def _ik_steps(args) -> int:
     from jaxstyle import transfer
+    if args.ik_steps is not None and args.ik_steps < 0:
+        raise _UsageError(f"--ik-steps {args.ik_steps}: give 0 or more iterations")
+    return transfer.IK_STEPS if args.ik_steps is None else args.ik_steps
+
+
+def _stylize(args) -> None:
+    from jaxstyle import contacts, transfer
     out = pathlib.Path(args.out)
     if out.suffix.lower() != ".bvh":
         raise _UsageError(f"--out {out}: give a file name ending in .bvh (the .npy and renders go beside it)")
     if out.is_dir():
         raise _UsageError(f"--out {out}: is a directory; give a file name ending in .bvh")
+    steps = _ik_steps(args)
     content = transfer.load_clip(args.content, _joint_map(args.content_map))
     style = transfer.load_clip(args.style, _joint_map(args.style_map))
     run = _load_run(args)
-    print(f"run {run.workdir} (step {run.step}): {content.path} ({content.motion.num_frames} frames, "
+    print(f"{_describe(run)}: {content.path} ({content.motion.num_frames} frames, "
           f"{content.fps:.0f} fps) in the style of {style.path}")
     positions, views = transfer.stylize(run, content, style)
-    height = retarget.skeleton_height(content.positions)
-    written_motion = transfer.to_bvh(content.motion, content.joints, content.points, positions, content.fps,
-                                     init_rotations=content.motion.rotations, steps=args.ik_steps,
-                                     height=height)
+    restyled = transfer.restyled_bvh(content, positions, steps=steps, plant=not args.no_plant)
     with _staging(out.parent) as tmp:
-        bvh.write(tmp / out.name, written_motion)
-        mean, worst = _check_written(tmp / out.name, positions, content.joints, content.points, height)
+        bvh.write(tmp / out.name, restyled.motion)
+        reached = _read_back(tmp / out.name, content.joints, content.points)
         np.save(tmp / (out.stem + ".npy"), positions.astype(np.float32))
         written = [out, out.with_suffix(".npy")]
         if args.render:
+            from jaxstyle import render
             names = render.animate([views["content"], views["reference"], views["result"]],
                                    tmp / (out.stem + ".gif"), titles=["content", "reference", "result"],
                                    fps=run.fps)
             written += [out.parent / pathlib.Path(n).name for n in names]
-    print(f"IK on the content's skeleton: position error mean {100 * mean:.2f} %, max {100 * worst:.2f} % "
-          f"of the skeleton's height")
+    mean, worst = _fit(reached, positions, restyled.height)
+    print(f"IK on the content's skeleton: the written BVH is off the predicted positions by {100 * mean:.2f} % "
+          f"of the skeleton's height on average, {100 * worst:.2f} % at most"
+          + ("" if args.no_plant else " (planted feet included)"))
+    skate = [100 * contacts.skate(p, restyled.contact, content.fps) / restyled.height
+             for p in (content.positions, positions, reached)]
+    print(f"foot skate (mean horizontal speed of a foot joint while the content's foot is planted, % of the "
+          f"height per second): content {_figure(skate[0])}, prediction {_figure(skate[1])}, "
+          f"written BVH {_figure(skate[2])}")
     for path in written:
         print(f"wrote {path}")
+
+
+def _figure(value: float) -> str:
+    return "n/a (no foot contact in the content)" if not np.isfinite(value) else f"{value:.2f}"
 
 
 def _generate(args) -> None:
@@ -150,6 +201,7 @@ def _generate(args) -> None:
     out = pathlib.Path(args.out)
     if out.exists() and not out.is_dir():
         raise _UsageError(f"--out {out}: exists and is not a directory")
+    steps = _ik_steps(args)
     style = transfer.load_clip(args.style, _joint_map(args.style_map)) if args.style else None
     run = _load_run(args)
     if args.action not in run.actions:
@@ -165,11 +217,11 @@ def _generate(args) -> None:
         reference_view = None
     template = bvh.select_frames(template, slice(0, 1))
     label = f"in the style of {style.path}" if style else "(no style reference)"
-    print(f"run {run.workdir} (step {run.step}): {args.n} x {args.action!r} {label}")
+    print(f"{_describe(run)}: {args.n} x {args.action!r} {label}")
     results = []
     for motion in motions:
         height = retarget.skeleton_height(motion)
-        results.append((transfer.to_bvh(template, joints, points, motion, run.fps, steps=2 * args.ik_steps,
+        results.append((transfer.to_bvh(template, joints, points, motion, run.fps, steps=steps,
                                         height=height), height))
     written = []
     with _staging(out) as tmp:
@@ -177,13 +229,14 @@ def _generate(args) -> None:
         for i, (motion, (result, height)) in enumerate(zip(motions, results)):
             name = f"{args.action}_{i:02d}"
             bvh.write(tmp / f"{name}.bvh", result)
-            errors.append(_check_written(tmp / f"{name}.bvh", motion, joints, points, height))
+            errors.append(_fit(_read_back(tmp / f"{name}.bvh", joints, points), motion, height))
             np.save(tmp / f"{name}.npy", motion.astype(np.float32))
             written += [out / f"{name}.bvh", out / f"{name}.npy"]
         if args.render:
             views = ([reference_view[:motions.shape[1]]] if reference_view is not None else []) + list(motions)
             titles = (["reference"] if reference_view is not None else []) + [
                 f"{args.action} {i}" for i in range(len(motions))]
+            from jaxstyle import render
             names = render.animate(views, tmp / f"{args.action}.gif", titles=titles, fps=run.fps)
             written += [out / pathlib.Path(n).name for n in names]
     mean = float(np.mean([e[0] for e in errors]))

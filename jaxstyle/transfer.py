@@ -14,7 +14,9 @@ for a clip of any length, frame rate, size and skeleton:
 4. undo the scale, grounding and resampling: positions on the clip's own
    frames, in its own units;
 5. recover joint rotations on the clip's own skeleton by inverse kinematics
-   (``kinematics.inverse_kinematics``), warm-started from its own rotations.
+   (``kinematics.inverse_kinematics``), warm-started from its own rotations
+   fitted bone by bone to the result, with the feet held still where the
+   content's feet were planted (``contacts``).
 """
 
 from __future__ import annotations
@@ -25,12 +27,14 @@ import os
 import jax
 import numpy as np
 
-from jaxstyle import bvh, kinematics, quat, retarget, skeleton
+from jaxstyle import bvh, contacts, kinematics, quat, retarget, skeleton
 from jaxstyle.data import preprocess
 from jaxstyle.inference import Run, chunked
 
 # Clips shorter than this many frames at the run's frame rate are refused.
 MIN_FRAMES = 8
+# L-BFGS iterations of the inverse kinematics after the closed-form warm start.
+IK_STEPS = 30
 
 
 class TransferError(ValueError):
@@ -227,15 +231,17 @@ def generate(run: Run, action: str, style: Clip | None, n: int, seed: int,
 
 
 def to_bvh(template: bvh.Motion, joints: list[int], points: np.ndarray, targets: np.ndarray,
-           fps: float, init_rotations: np.ndarray | None = None, *, steps: int = 200,
-           height: float | None = None) -> bvh.Motion:
+           fps: float, init_rotations: np.ndarray | None = None, *, steps: int = IK_STEPS,
+           height: float | None = None, weights: np.ndarray | None = None) -> bvh.Motion:
     """A motion on `template`'s skeleton whose FK puts the model joints on `targets` [F, 21, 3].
 
     How close it lands is measured by the caller on the file as written (see ``jaxstyle.cli``).
 
     The warm start is `init_rotations` [F, J, 4] when given (the content's own
     rotations), else the template's first frame turned to face each target
-    frame's heading.
+    frame's heading; either is first fitted bone by bone in closed form
+    (``kinematics.fit_rotations``), then refined by ``steps`` L-BFGS iterations.
+    `weights` [F, 21] weigh the targets (e.g. planted feet, ``contacts.plant``).
     """
     frames = targets.shape[0]
     parents = template.parents_tuple
@@ -251,10 +257,31 @@ def to_bvh(template: bvh.Motion, joints: list[int], points: np.ndarray, targets:
     if root in joints:  # start the root on its target
         k = joints.index(root)
         local[:, root] = targets[:, k] - quat.mul_vec(quat.normalize(init[:, root]), points[k])
+    init = kinematics.fit_rotations(targets, init, local, parents, joints, points, weights)
     height = retarget.skeleton_height(targets) if height is None else height
     result = kinematics.inverse_kinematics(targets, init, local, parents, joints, points, scale=height,
-                                           steps=steps)
+                                           steps=steps, weights=weights)
     return template.with_animation(result.rotations, result.root_positions, frame_time=1.0 / fps)
+
+
+@dataclasses.dataclass(frozen=True)
+class Restyled:
+    """A stylized clip written on the content's skeleton, with the foot contacts it was planted on."""
+
+    motion: bvh.Motion       # the BVH to write
+    contact: np.ndarray      # [F, 4] the content's foot contacts (``contacts.detect``)
+    height: float            # the content's skeleton height (``retarget.skeleton_height``)
+
+
+def restyled_bvh(content: Clip, positions: np.ndarray, *, steps: int = IK_STEPS,
+                 plant: bool = True) -> Restyled:
+    """The stylized positions [F, 21, 3] on the content's skeleton, the feet planted where the content's were."""
+    height = retarget.skeleton_height(content.positions)
+    contact = contacts.detect(content.positions, content.fps, height)
+    targets, weights = contacts.plant(positions, contact, content.fps) if plant else (positions, None)
+    motion = to_bvh(content.motion, content.joints, content.points, targets, content.fps,
+                    init_rotations=content.motion.rotations, steps=steps, height=height, weights=weights)
+    return Restyled(motion=motion, contact=contact, height=height)
 
 
 def _model_pose(motion: bvh.Motion, joints, points, rotations, local_positions) -> np.ndarray:

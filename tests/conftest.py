@@ -4,6 +4,7 @@ import os
 
 os.environ.setdefault("XLA_FLAGS", "--xla_force_host_platform_device_count=2")
 os.environ.setdefault("JAX_PLATFORMS", "cpu")
+os.environ.setdefault("JAXSTYLE_XLA_CACHE", "off")  # tests leave the user's compilation cache alone
 
 import pathlib  # noqa: E402
 
