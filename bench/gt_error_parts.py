@@ -1,0 +1,67 @@
+"""Synthetic runs: the ground-truth transfer error split into the root's position and the root-relative pose.
+
+    python bench/gt_error_parts.py --ckpt runs/disentangle-synthetic [--ckpt runs/ablation-full] [--train]
+
+For 300 validation windows (or training windows with --train; seed 0), each
+restyled with a reference of another content in a random other style, the
+mean per-joint error against the true rendering of the same content in that
+style (file units), and its two parts: the root's position error and the
+error of the pose relative to the root. The same for leaving the content
+unchanged. Prints one line per run; asserts nothing.
+"""
+
+import argparse
+import pathlib
+import sys
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
+
+import numpy as np  # noqa: E402
+
+from jaxstyle import inference  # noqa: E402
+
+
+def pairs_of(ds, pool, rng, count=300):
+    """(content, reference, ground truth) window indices within `pool`."""
+    lookup = {(int(ds.clip_group[ds.window_clip[w]]), int(ds.style[w]), int(ds.window_start[w])): w for w in pool}
+    out = []
+    for c in rng.choice(pool, min(count, len(pool)), replace=False):
+        group = int(ds.clip_group[ds.window_clip[c]])
+        target = int(rng.choice([s for s in range(len(ds.styles)) if s != ds.style[c]]))
+        gt = lookup.get((group, target, int(ds.window_start[c])))
+        refs = pool[(ds.style[pool] == target) & (ds.clip_group[ds.window_clip[pool]] != group)]
+        if gt is not None and len(refs):
+            out.append((c, rng.choice(refs), gt))
+    return map(np.asarray, zip(*out))
+
+
+def error_parts(a, gt, mask):
+    f = lambda e: float((e * mask).sum() / mask.sum())  # noqa: E731
+    full = np.linalg.norm(a - gt, axis=-1).mean(-1)
+    root = np.linalg.norm(a[..., 0, :] - gt[..., 0, :], axis=-1)
+    pose = np.linalg.norm((a - a[..., :1, :]) - (gt - gt[..., :1, :]), axis=-1).mean(-1)
+    return f"error {f(full):.2f} (root {f(root):.2f}, pose {f(pose):.2f})"
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--ckpt", action="append", required=True)
+    parser.add_argument("--train", action="store_true", help="use training windows instead of validation")
+    args = parser.parse_args()
+    for ckpt in args.ckpt:
+        run = inference.load_run(ckpt)
+        ds = inference.load_dataset(run)
+        if ds.spec.dataset != "synthetic":
+            sys.exit(f"{ckpt}: ground truth exists only for synthetic runs")
+        content, ref, gt = pairs_of(ds, ds.train_indices if args.train else ds.val_indices,
+                                    np.random.default_rng(0))
+        code = run.style_code(ds.motion(ref), ds.mask[ref], ds.style[ref])
+        out = run.denormalize(run.inject(ds.motion(content), code, ds.mask[content]))
+        mask = ds.mask[content] & ds.mask[gt]
+        truth = ds.windows[gt]
+        print(f"{ckpt}: transfer {error_parts(out, truth, mask)}; "
+              f"content unchanged {error_parts(ds.windows[content], truth, mask)}")
+
+
+if __name__ == "__main__":
+    main()
