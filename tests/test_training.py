@@ -16,7 +16,8 @@ from jaxstyle.models import ModelConfig
 from jaxstyle.training import TrainingError, sharding, state, train
 from jaxstyle.training.checkpoint import Checkpoints
 from jaxstyle.training.losses_config import LossConfig
-from jaxstyle.training.steps import make_train_step
+from jaxstyle.training.loop import chunk_length
+from jaxstyle.training.steps import make_train_chunk, make_train_step
 from tiny import tiny_config
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
@@ -133,6 +134,45 @@ def test_sharded_step_equals_single_device_step(branch):
         np.testing.assert_allclose(np.asarray(a), np.asarray(b), atol=1e-5, rtol=1e-5)
     for k in m1:
         np.testing.assert_allclose(m1[k], m2[k], rtol=1e-5, atol=1e-6)
+
+
+def test_a_chunk_of_steps_equals_the_single_steps_bit_for_bit():
+    cfg = ModelConfig(frames=8, dim=16, depth=1, heads=2, latent_dim=8)
+    tx = optax.adam(1e-3)
+    loss_cfg = LossConfig()
+    batches = [_batch(seed) for seed in range(3)]
+    singles = {}
+    for branch in state.BRANCHES:
+        graphdef, params = state.create(branch, cfg, 0)
+        step, opt_state = make_train_step(branch, graphdef, tx, loss_cfg), tx.init(params)
+        for s, batch in enumerate(batches, start=5):
+            key = jax.random.fold_in(state.branch_key(0, branch), s)
+            params, opt_state, metrics = step(params, opt_state, batch, key)
+        singles[branch] = (jax.device_get(params), jax.device_get(metrics))
+    graphdefs, train_state = {}, {}
+    for branch in state.BRANCHES:
+        graphdefs[branch], params = state.create(branch, cfg, 0)
+        train_state[branch] = {"params": params, "opt_state": tx.init(params)}
+    chunk = make_train_chunk(graphdefs, tx, loss_cfg, seed=0)
+    stacked = jax.tree.map(lambda *x: np.stack(x), *batches)
+    train_state, metrics = chunk(train_state, stacked, np.arange(5, 8, dtype=np.int32))
+    for branch, (params, last) in singles.items():
+        for a, b in zip(jax.tree.leaves(params), jax.tree.leaves(jax.device_get(train_state[branch]["params"]))):
+            np.testing.assert_array_equal(a, b)
+        for term, value in last.items():
+            assert np.asarray(metrics[branch][term]).shape == (3,)
+            np.testing.assert_array_equal(np.asarray(metrics[branch][term])[-1], value)
+
+
+def test_chunk_length_divides_every_interval_and_the_start():
+    config = tiny_config("unused", **{"train.num_steps": 800, "train.log_every": 100, "train.eval_every": 400,
+                                      "train.checkpoint_every": 400})
+    assert chunk_length(config.train, 0, evaluate=True) == 10
+    assert chunk_length(config.train, 400, evaluate=True) == 10
+    assert chunk_length(config.train, 12, evaluate=True) == 4          # resumed at step 12
+    config.train.eval_every = 7
+    assert chunk_length(config.train, 0, evaluate=True) == 1
+    assert chunk_length(config.train, 0, evaluate=False) == 10         # no stylizer, no evaluation
 
 
 def test_batch_size_not_divisible_by_devices():

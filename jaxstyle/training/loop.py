@@ -1,25 +1,29 @@
 """The training loop: ``train(config, workdir)``.
 
 Both branches (generator and stylizer) see the same balanced batch at every
-step, each through its own jitted step. Batch ``s`` and the keys of step ``s``
-are pure functions of (seed, s), so a run resumed from a checkpoint continues
-exactly as if it had never stopped (bit-identical on CPU).
+step. Consecutive steps of both run in one jitted call (a chunk, see
+steps.make_train_chunk) while the host prepares the next chunk's batches; the
+loss terms stay on the device until a log, evaluation or checkpoint step needs
+them. Batch ``s`` and the keys of step ``s`` are pure functions of (seed, s),
+so a run resumed from a checkpoint continues exactly as if it had never
+stopped (bit-identical on CPU).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import pathlib
 import time
-from typing import Any
+from typing import Any, Callable
 
 import jax
 import ml_collections
 import numpy as np
 from absl import logging
 
-from jaxstyle import data
+from jaxstyle import compilation, data
 from jaxstyle.data import augment
 from jaxstyle.data.sampler import BalancedSampler
 from jaxstyle.models import ModelConfig
@@ -29,7 +33,7 @@ from jaxstyle.training.feature_eval import feature_separation
 from jaxstyle.training.logs import quiet_libraries
 from jaxstyle.training.losses_config import LossConfig
 from jaxstyle.training.metrics import MetricsWriter, Progress, format_terms, plot_loss_curves
-from jaxstyle.training.steps import train_step_for
+from jaxstyle.training.steps import train_chunk_for
 
 
 class TrainingError(RuntimeError):
@@ -71,10 +75,53 @@ def prepare_workdir(workdir: pathlib.Path, config, ds) -> None:
         run_files.write(workdir, config, ds)
 
 
+# Most train steps per jitted call. Chunks end at every log, evaluation and checkpoint step,
+# so their length divides all those intervals (and the first step of a resumed run).
+STEPS_PER_CALL = 10
+
+
+@dataclasses.dataclass
+class _Session:
+    """Everything one call of ``train`` works with."""
+
+    config: ml_collections.ConfigDict
+    branches: list[str]
+    ds: data.MotionDataset
+    sampler: BalancedSampler
+    mesh: jax.sharding.Mesh
+    graphdefs: dict[str, Any]
+    chunk: Callable
+    train_state: dict[str, Any]
+    ckpt: Checkpoints
+    start: int
+    last_good: int | None
+    motion: np.ndarray
+    mirrored: np.ndarray | None
+    writer: MetricsWriter
+    progress: Progress
+    summary: dict[str, Any] = dataclasses.field(default_factory=dict)
+
+    @property
+    def num_steps(self) -> int:
+        return int(self.config.train.num_steps)
+
+
 def train(config: ml_collections.ConfigDict, workdir: str | pathlib.Path) -> dict[str, Any]:
     """Trains the enabled branches to config.train.num_steps; returns the final metrics."""
     workdir = pathlib.Path(workdir)
     quiet_libraries()
+    session = _setup(config, workdir)
+    try:
+        with jax.set_mesh(session.mesh):
+            _run(session)
+    finally:
+        session.progress.close()
+        session.ckpt.close()
+    return _finish(session, workdir)
+
+
+def _setup(config: ml_collections.ConfigDict, workdir: pathlib.Path) -> _Session:
+    """Data, sampler, mesh, networks, optimizer state (restored when the workdir has a checkpoint)."""
     logging.info("JAX process %d of %d, local devices: %s", jax.process_index(), jax.process_count(),
                  jax.local_devices())
     logging.info("config:\n%s", config)
@@ -92,84 +139,140 @@ def train(config: ml_collections.ConfigDict, workdir: str | pathlib.Path) -> dic
     mesh = sharding.make_mesh()
     sharding.check_batch_size(int(tc.batch_size), mesh)
     prepare_workdir(workdir, config, ds)
+    compilation.use_persistent_cache(config.cache_dir or None)
 
-    graphdefs, train_state, steps = {}, {}, {}
+    graphdefs, train_state = {}, {}
     for branch in branches:
-        graphdef, params = state.create(branch, model_cfg, int(config.seed))
-        tx, steps[branch] = train_step_for(branch, graphdef, float(tc.learning_rate), float(tc.grad_clip),
-                                           loss_cfg)
-        graphdefs[branch] = graphdef
-        train_state[branch] = {"params": params, "opt_state": tx.init(params)}
-    train_state = sharding.replicate(train_state, mesh)
-
+        graphdefs[branch], params = state.create(branch, model_cfg, int(config.seed))
+        train_state[branch] = {"params": params}
+    tx, chunk = train_chunk_for(tuple(graphdefs.items()), float(tc.learning_rate), float(tc.grad_clip),
+                                loss_cfg, int(config.seed))
+    for branch in branches:
+        train_state[branch]["opt_state"] = tx.init(train_state[branch]["params"])
     ckpt = Checkpoints(workdir, keep=int(tc.keep_checkpoints))
-    start = 0
-    latest = ckpt.latest_step()
-    if latest is not None:
-        target = {"step": np.asarray(0, np.int64), **train_state}
-        try:
-            restored = ckpt.restore(latest, target)
-        except Exception as e:  # orbax raises many types for a mismatched tree
-            raise TrainingError(f"{ckpt.directory}/{latest}: the checkpoint does not fit this config's "
-                                f"networks or optimizer ({type(e).__name__}: {str(e)[:300]}). Resume with the original "
-                                "config, or pass a new --workdir.") from None
-        start = int(restored.pop("step"))
-        train_state = sharding.replicate(restored, mesh)
-        logging.info("resumed from %s at step %d", ckpt.directory / str(latest), start)
+    start, train_state = _restore(ckpt, sharding.replicate(train_state, mesh), mesh)
+    return _Session(
+        config=config, branches=branches, ds=ds, sampler=sampler, mesh=mesh, graphdefs=graphdefs, chunk=chunk,
+        train_state=train_state, ckpt=ckpt, start=start, last_good=start or None,
+        motion=ds.normalized_windows(),
+        mirrored=ds.normalize(augment.mirror(ds.windows)) if mirror_p > 0 else None,
+        writer=MetricsWriter(workdir, enabled=jax.process_index() == 0),
+        progress=Progress(int(tc.num_steps), start, bool(tc.progress_bar) and jax.process_index() == 0))
 
-    motion = ds.normalized_windows()
-    mirrored = ds.normalize(augment.mirror(ds.windows)) if mirror_p > 0 else None
-    writer = MetricsWriter(workdir, enabled=jax.process_index() == 0)
-    progress = Progress(int(tc.num_steps), start, bool(tc.progress_bar) and jax.process_index() == 0)
-    last_good = latest
-    window: list[dict[str, float]] = []
-    tick, tick_step = time.perf_counter(), start
-    summary: dict[str, Any] = {}
+
+def _restore(ckpt: Checkpoints, train_state: dict[str, Any], mesh) -> tuple[int, dict[str, Any]]:
+    """(first step, state): the latest checkpoint's, or (0, the fresh state) when there is none."""
+    latest = ckpt.latest_step()
+    if latest is None:
+        return 0, train_state
+    target = {"step": np.asarray(0, np.int64), **train_state}
     try:
-        with jax.set_mesh(mesh):
-            for step in range(start, int(tc.num_steps)):
-                idx = sampler.batch(step)
-                x = motion[idx]
-                if mirrored is not None:
-                    flip = augment.mirror_flags(int(config.seed), step, len(idx), mirror_p)
-                    x = np.where(flip[:, None, None, None], mirrored[idx], x)
-                batch = sharding.shard_batch({"motion": x, "mask": ds.mask[idx],
-                                              "style": ds.style[idx], "action": ds.action[idx]}, mesh)
-                values: dict[str, float] = {}
-                for branch in branches:
-                    key = jax.random.fold_in(state.branch_key(int(config.seed), branch), step)
-                    p, o, terms = steps[branch](train_state[branch]["params"],
-                                                train_state[branch]["opt_state"], batch, key)
-                    train_state[branch] = {"params": p, "opt_state": o}
-                    values.update({f"{branch}/{k}": float(v) for k, v in jax.device_get(terms).items()})
-                _check_finite(values, step + 1, last_good, ckpt.directory)
-                window.append(values)
-                done = step + 1
-                progress.update(format_terms({k: v for k, v in values.items() if k.endswith("/loss")}))
-                if done % int(tc.log_every) == 0 or done == int(tc.num_steps):
-                    now = time.perf_counter()
-                    rate = (done - tick_step) / max(now - tick, 1e-9)
-                    mean = {k: float(np.mean([w[k] for w in window])) for k in window[0]}
-                    logging.info("step %d/%d  %s  (%.2f steps/s)", done, int(tc.num_steps),
-                                 format_terms(mean), rate)
-                    writer.write(done, {**mean, "steps_per_sec": rate})
-                    summary.update(mean)
-                    window, tick, tick_step = [], now, done
-                if "stylizer" in branches and (done % int(tc.eval_every) == 0 or done == int(tc.num_steps)):
-                    sep = feature_separation(graphdefs["stylizer"], train_state["stylizer"]["params"], ds, motion)
-                    logging.info("step %d  validation nearest-class-mean accuracy: style features by style "
-                                 "%.3f, content features by action %.3f", done, sep["style_ncm"], sep["action_ncm"])
-                    writer.write(done, {f"eval/{k}": v for k, v in sep.items()})
-                    summary.update({f"eval/{k}": v for k, v in sep.items()})
-                if done % int(tc.checkpoint_every) == 0 or done == int(tc.num_steps):
-                    ckpt.save(done, {"step": np.asarray(done, np.int64), **train_state})
-                    last_good = done
-    finally:
-        progress.close()
-        ckpt.close()
-    summary["step"] = max(int(tc.num_steps), start)
+        restored = ckpt.restore(latest, target)
+    except Exception as e:  # orbax raises many types for a mismatched tree
+        raise TrainingError(f"{ckpt.directory}/{latest}: the checkpoint does not fit this config's "
+                            f"networks or optimizer ({type(e).__name__}: {str(e)[:300]}). Resume with the original "
+                            "config, or pass a new --workdir.") from None
+    start = int(restored.pop("step"))
+    logging.info("resumed from %s at step %d", ckpt.directory / str(latest), start)
+    return start, sharding.replicate(restored, mesh)
+
+
+def chunk_length(tc: ml_collections.ConfigDict, start: int, evaluate: bool, most: int = STEPS_PER_CALL) -> int:
+    """Steps per jitted call: the largest divisor (at most `most`) of every interval and of `start`."""
+    intervals = [int(tc.log_every), int(tc.checkpoint_every), int(tc.num_steps), start]
+    if evaluate:
+        intervals.append(int(tc.eval_every))
+    g = math.gcd(*intervals)
+    return max(d for d in range(1, most + 1) if g % d == 0)
+
+
+def _run(s: _Session) -> None:
+    """The steps from s.start to num_steps, in chunks; metrics are fetched only where something is done."""
+    tc = s.config.train
+    k = chunk_length(tc, s.start, "stylizer" in s.branches)
+    pending: list[Any] = []
+    window: dict[str, list[np.ndarray]] = {}
+    timer = [time.perf_counter(), s.start]  # the last log's time and step
+    for first in range(s.start, s.num_steps, k):
+        steps = np.arange(first, first + k, dtype=np.int32)
+        s.train_state, metrics = s.chunk(s.train_state, _chunk_batches(s, steps), steps)
+        pending.append(metrics)
+        done = first + k
+        if not _is_boundary(tc, done, s.num_steps, s.branches):
+            s.progress.update(k)
+            continue
+        values = _fetch(pending, done - k * len(pending), s)
+        pending = []
+        for name, v in values.items():
+            window.setdefault(name, []).append(v)
+        s.progress.update(k, format_terms({n: float(v[-1]) for n, v in values.items() if n.endswith("/loss")}))
+        if done % int(tc.log_every) == 0 or done == s.num_steps:
+            _log(s, done, window, timer)
+            window = {}
+        if "stylizer" in s.branches and (done % int(tc.eval_every) == 0 or done == s.num_steps):
+            _evaluate(s, done)
+        if done % int(tc.checkpoint_every) == 0 or done == s.num_steps:
+            s.ckpt.save(done, {"step": np.asarray(done, np.int64), **s.train_state})
+            s.last_good = done
+
+
+def _is_boundary(tc, done: int, num_steps: int, branches: list[str]) -> bool:
+    every = [int(tc.log_every), int(tc.checkpoint_every)] + ([int(tc.eval_every)] if "stylizer" in branches else [])
+    return done == num_steps or any(done % e == 0 for e in every)
+
+
+def _chunk_batches(s: _Session, steps: np.ndarray) -> dict[str, jax.Array]:
+    """The batches of `steps` stacked [K, B, ...] and placed on the mesh (split along B)."""
+    idx = np.stack([s.sampler.batch(int(t)) for t in steps])
+    x = s.motion[idx]
+    if s.mirrored is not None:
+        p, seed = float(s.config.train.mirror), int(s.config.seed)
+        flip = np.stack([augment.mirror_flags(seed, int(t), idx.shape[1], p) for t in steps])
+        x = np.where(flip[:, :, None, None, None], s.mirrored[idx], x)
+    ds = s.ds
+    return sharding.shard_batch({"motion": x, "mask": ds.mask[idx], "style": ds.style[idx],
+                                 "action": ds.action[idx]}, s.mesh, axis=1)
+
+
+def _fetch(pending: list[Any], first: int, s: _Session) -> dict[str, np.ndarray]:
+    """The metrics of the pending chunks on the host, {'branch/term': [steps]}; stops at a non-finite one."""
+    values: dict[str, list[np.ndarray]] = {}
+    for metrics in jax.device_get(pending):
+        for branch, terms in metrics.items():
+            for term, v in terms.items():
+                values.setdefault(f"{branch}/{term}", []).append(np.asarray(v, np.float64))
+    joined = {name: np.concatenate(v) for name, v in values.items()}
+    for i in range(len(next(iter(joined.values())))):
+        _check_finite({name: float(v[i]) for name, v in joined.items()}, first + i + 1, s.last_good,
+                      s.ckpt.directory)
+    return joined
+
+
+def _log(s: _Session, done: int, window: dict[str, list[np.ndarray]], timer: list) -> None:
+    """Writes the mean of every term since the last log, and the steps per second."""
+    now = time.perf_counter()
+    rate = (done - timer[1]) / max(now - timer[0], 1e-9)
+    mean = {name: float(np.mean(np.concatenate(v))) for name, v in window.items()}
+    logging.info("step %d/%d  %s  (%.2f steps/s)", done, s.num_steps, format_terms(mean), rate)
+    s.writer.write(done, {**mean, "steps_per_sec": rate})
+    s.summary.update(mean)
+    timer[:] = [now, done]
+
+
+def _evaluate(s: _Session, done: int) -> None:
+    """Feature separation of the stylizer on the validation split, logged and written."""
+    sep = feature_separation(s.graphdefs["stylizer"], s.train_state["stylizer"]["params"], s.ds, s.motion)
+    logging.info("step %d  validation nearest-class-mean accuracy: style features by style "
+                 "%.3f, content features by action %.3f", done, sep["style_ncm"], sep["action_ncm"])
+    s.writer.write(done, {f"eval/{k}": v for k, v in sep.items()})
+    s.summary.update({f"eval/{k}": v for k, v in sep.items()})
+
+
+def _finish(s: _Session, workdir: pathlib.Path) -> dict[str, Any]:
+    """The run's summary (also train_summary.json), and the loss-curve plot."""
+    summary = {**s.summary, "step": max(s.num_steps, s.start)}
     if jax.process_index() == 0:
-        records = writer.read()
+        records = s.writer.read()
         last: dict[str, Any] = {}
         for record in records:  # a resumed run that had nothing left to do still reports its last values
             last.update({k: v for k, v in record.items() if k != "step"})

@@ -55,9 +55,9 @@ class Progress:
             except ImportError:  # tqdm is a dependency; stay quiet if it is missing
                 logging.info("tqdm is not installed: no progress bar")
 
-    def update(self, postfix: str = "") -> None:
+    def update(self, steps: int = 1, postfix: str = "") -> None:
         if self.bar is not None:
-            self.bar.update(1)
+            self.bar.update(steps)
             if postfix:
                 self.bar.set_postfix_str(postfix, refresh=False)
 

@@ -30,15 +30,18 @@ def check_batch_size(batch_size: int, mesh) -> None:
                          f"set --config.train.batch_size to a multiple of {n} (and of 4)")
 
 
-def shard_batch(batch: dict[str, np.ndarray], mesh) -> dict[str, jax.Array]:
-    """A global host batch split along its first axis over the mesh (each process keeps its slice)."""
-    sharding = NamedSharding(mesh, P("data"))
+def shard_batch(batch: dict[str, np.ndarray], mesh, axis: int = 0) -> dict[str, jax.Array]:
+    """A global host batch split along its batch axis `axis` over the mesh (each process keeps its slice).
+
+    axis=1 places a chunk of batches [K, B, ...] (see steps.make_train_chunk).
+    """
+    sharding = NamedSharding(mesh, P(*([None] * axis), "data"))
     if jax.process_count() == 1:
         return jax.device_put(batch, sharding)
     out = {}
     for name, value in batch.items():
-        per_process = value.shape[0] // jax.process_count()
+        per_process = value.shape[axis] // jax.process_count()
         start = jax.process_index() * per_process
-        out[name] = jax.make_array_from_process_local_data(sharding, value[start:start + per_process],
-                                                           value.shape)
+        local = np.take(value, np.arange(start, start + per_process), axis=axis)
+        out[name] = jax.make_array_from_process_local_data(sharding, local, value.shape)
     return out

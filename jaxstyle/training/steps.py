@@ -1,4 +1,5 @@
-"""The two train steps, each a pure jitted function (params, opt_state, batch, key) -> (params, opt_state, metrics).
+"""The two train steps, each a pure jitted function (params, opt_state, batch, key) -> (params, opt_state, metrics),
+and the train chunk: consecutive steps of every branch in one jitted call (``lax.scan``).
 
 A batch is a dict of arrays: ``motion`` [B, T, J, 3] standardised positions,
 ``mask`` [B, T], ``style`` [B] and ``action`` [B] labels. Batches come from the
@@ -17,6 +18,7 @@ import optax
 from flax import nnx
 
 from jaxstyle import losses
+from jaxstyle.training import state
 from jaxstyle.training.losses_config import LossConfig
 
 Batch = dict[str, jax.Array]
@@ -95,24 +97,62 @@ def make_optimizer(learning_rate: float, grad_clip: float) -> optax.GradientTran
     return optax.chain(clip, optax.adam(learning_rate))
 
 
-@functools.lru_cache(maxsize=16)
-def train_step_for(branch: str, graphdef: nnx.GraphDef, learning_rate: float, grad_clip: float,
-                   cfg: LossConfig):
-    """(optimizer, jitted step) of a branch; cached, so runs of one config in a process compile once."""
-    tx = make_optimizer(learning_rate, grad_clip)
-    return tx, make_train_step(branch, graphdef, tx, cfg)
-
-
 def make_train_step(branch: str, graphdef: nnx.GraphDef, tx: optax.GradientTransformation,
-                    cfg: LossConfig, jit: bool = True):
-    """The jitted train step of `branch` ("generator" or "stylizer")."""
+                    cfg: LossConfig, jit: bool = True, compute_dtype=None):
+    """The jitted train step of `branch` ("generator" or "stylizer").
+
+    With `compute_dtype` (e.g. bfloat16) the loss runs on parameters and motion cast to it, while the
+    parameters, gradients and optimizer state stay float32 (mixed precision); None computes in float32.
+    """
     loss_fn = LOSSES[branch]
 
+    def loss_of(params, batch, key):
+        if compute_dtype is not None:
+            params = jax.tree.map(lambda a: a.astype(compute_dtype), params)
+            batch = {**batch, "motion": batch["motion"].astype(compute_dtype)}
+        return loss_fn(graphdef, params, batch, key, cfg)
+
     def step(params, opt_state, batch, key):
-        (loss, terms), grads = jax.value_and_grad(
-            lambda p: loss_fn(graphdef, p, batch, key, cfg), has_aux=True)(params)
+        (loss, terms), grads = jax.value_and_grad(lambda p: loss_of(p, batch, key), has_aux=True)(params)
         updates, opt_state = tx.update(grads, opt_state, params)
         params = optax.apply_updates(params, updates)
         return params, opt_state, {**terms, "loss": loss, "grad_norm": optax.tree.norm(grads)}
 
     return jax.jit(step, donate_argnums=(0, 1)) if jit else step
+
+
+@functools.lru_cache(maxsize=16)
+def train_chunk_for(graphdefs: tuple[tuple[str, nnx.GraphDef], ...], learning_rate: float, grad_clip: float,
+                    cfg: LossConfig, seed: int):
+    """(optimizer, jitted chunk) of the (branch, graphdef) pairs; cached, so runs of one config in a process
+    compile once."""
+    tx = make_optimizer(learning_rate, grad_clip)
+    return tx, make_train_chunk(dict(graphdefs), tx, cfg, seed)
+
+
+def make_train_chunk(graphdefs: dict[str, nnx.GraphDef], tx: optax.GradientTransformation, cfg: LossConfig,
+                     seed: int):
+    """One jitted call running consecutive train steps of every branch: (state, batches, steps) -> (state, metrics).
+
+    ``state`` is {branch: {"params", "opt_state"}} (donated); ``batches`` a batch
+    whose arrays have a leading chunk axis [K, B, ...]; ``steps`` [K] the step
+    numbers. Step s of a branch uses the key fold_in(branch_key(seed, branch), s),
+    so a chunk computes exactly what K single steps would. ``metrics`` are
+    {branch: {term: [K]}}, left on the device.
+    """
+    singles = {b: make_train_step(b, graphdef, tx, cfg, jit=False) for b, graphdef in graphdefs.items()}
+
+    def one_step(train_state, xs):
+        batch, step = xs
+        new, metrics = {}, {}
+        for branch, single in singles.items():
+            key = jax.random.fold_in(state.branch_key(seed, branch), step)
+            params, opt_state, metrics[branch] = single(train_state[branch]["params"],
+                                                        train_state[branch]["opt_state"], batch, key)
+            new[branch] = {"params": params, "opt_state": opt_state}
+        return new, metrics
+
+    def chunk(train_state, batches, steps):
+        return jax.lax.scan(one_step, train_state, (batches, steps))
+
+    return jax.jit(chunk, donate_argnums=0)
