@@ -188,3 +188,17 @@ def test_output_residual_stylizer_starts_from_the_content():
     np.testing.assert_allclose(model.inject(cf, code[::-1], m), x, atol=1e-6)  # ... to the content itself
     _, terms = stylizer_loss(graphdef, params, batch, jax.random.key(0), LossConfig(content_pre=1.0, pair=1.0))
     assert all(np.isfinite(float(v)) for v in terms.values())
+
+
+def test_training_with_the_restyle_losses_logs_their_terms(tmp_path):
+    import json
+
+    from jaxstyle.training import train
+    config = tiny_config(tmp_path / "cache", **{"loss.pair": 1.0, "loss.style_cycle": 1.0, "loss.style_swap": 1.0,
+                                                "loss.file_units": 1.0, "model.output_residual": True,
+                                                "model.injection": "residual", "train.generator": False})
+    train(config, tmp_path / "run")
+    records = [json.loads(line) for line in (tmp_path / "run" / "metrics.jsonl").read_text().splitlines()]
+    logged = [r for r in records if "stylizer/pair" in r]
+    assert logged and all(np.isfinite(r["stylizer/pair"]) and r["stylizer/pair"] > 0 for r in logged)
+    assert all("stylizer/style_cycle" in r for r in logged)
