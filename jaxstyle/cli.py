@@ -13,7 +13,7 @@ feet were (``--no-plant`` writes the prediction as it is) and prints the foot
 skate of the content, the prediction and the written BVH. Outputs are staged
 and moved into place only when everything succeeded, so a failure leaves no
 partial file behind. Bad input ends in one ``error:`` line. Compiled programs
-are kept in JAX's persistent cache (``jaxstyle.compilation_cache``), so a
+are kept in JAX's persistent cache (``jaxstyle.compilation``), so a
 second run starts in seconds.
 """
 
@@ -76,8 +76,8 @@ def _parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     logging.getLogger("absl").setLevel(logging.ERROR)  # orbax's read-only notices
-    from jaxstyle import compilation_cache, transfer  # heavy imports after argument checks
-    compilation_cache.enable()
+    from jaxstyle import compilation, transfer  # heavy imports after argument checks
+    compilation.use_persistent_cache()
     try:
         if args.command == "stylize":
             _stylize(args)
