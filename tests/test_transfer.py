@@ -112,6 +112,7 @@ class _IdentityRun:
     """A stand-in for a trained run whose stylizer returns its content unchanged."""
 
     window, fps = 16, 30.0
+    joint_map = None  # the CMU naming, as a run trained on Xia
     actions = ["walk", "run"]
 
     def __init__(self, workdir):
