@@ -6,7 +6,8 @@ For 300 validation windows (or training windows with --train; seed 0), each
 restyled with a reference of another content in a random other style, the
 mean per-joint error against the true rendering of the same content in that
 style (file units), and its two parts: the root's position error and the
-error of the pose relative to the root. The same for leaving the content
+error of the pose relative to the root; the root's error is split again into
+its path on the ground (x/z) and its height. The same for leaving the content
 unchanged. Prints one line per run; asserts nothing.
 """
 
@@ -39,8 +40,11 @@ def error_parts(a, gt, mask):
     f = lambda e: float((e * mask).sum() / mask.sum())  # noqa: E731
     full = np.linalg.norm(a - gt, axis=-1).mean(-1)
     root = np.linalg.norm(a[..., 0, :] - gt[..., 0, :], axis=-1)
+    ground = np.linalg.norm(a[..., 0, ::2] - gt[..., 0, ::2], axis=-1)
+    height = np.abs(a[..., 0, 1] - gt[..., 0, 1])
     pose = np.linalg.norm((a - a[..., :1, :]) - (gt - gt[..., :1, :]), axis=-1).mean(-1)
-    return f"error {f(full):.2f} (root {f(root):.2f}, pose {f(pose):.2f})"
+    return (f"error {f(full):.2f} (root {f(root):.2f} [x/z {f(ground):.2f}, height {f(height):.2f}], "
+            f"pose {f(pose):.2f})")
 
 
 def main():

@@ -26,7 +26,7 @@ def base_config() -> ml_collections.ConfigDict:
     c.data.origin = True         # root of the first frame at x = z = 0
     c.data.facing = True         # first frame turned to face +z
     c.data.placement = "window"  # "window": every window re-placed at its first frame; "clip": once per clip
-    c.data.representation = "local"  # model input: "local" (joints relative to the root, plus the root) or "global"
+    c.data.representation = "local"  # model input: "local" (joints relative to the root, plus the root), "velocity" (the same, the root's x/z as steps) or "global"
     c.data.val_fraction = 0.15   # file-level validation share (paper: 85/15)
     c.data.split_seed = 0
     c.data.synthetic_contents = 6   # synthetic: contents per action, each rendered in 8 styles
@@ -59,6 +59,8 @@ def base_config() -> ml_collections.ConfigDict:
     c.loss.pair = 0.0            # not in the paper: restyled window vs the same content in the reference's style
     c.loss.style_cycle = 0.0     # not in the paper: style code of the restyled window vs the reference's code
     c.loss.file_units = 0.0      # not in the paper: 1 = stylizer position errors weighed as in file units
+    c.loss.foot_contact = 0.0    # not in the paper: restyled feet stay planted where the content's are
+    c.loss.root_path = 0.0       # not in the paper: weight of the root's summed-up path error (data.representation="velocity")
     c.loss.velocity = 1.0        # weight of the velocity term inside both reconstruction losses
     c.loss.gen_recon = 1.0       # generator reconstruction
     c.loss.kl = 1e-2             # generator KL weight

@@ -324,3 +324,29 @@ def test_streamed_standardization_equals_numpy_on_the_concatenation():
         lambda: (frames[a:b] for a, b in zip(cuts[:-1], cuts[1:])))
     np.testing.assert_array_equal(mean, frames.mean(axis=0))
     np.testing.assert_array_equal(std, np.maximum(frames.std(axis=0), 1e-3))
+
+
+@pytest.mark.parametrize("representation", preprocess.REPRESENTATIONS)
+def test_representations_round_trip_on_numpy_and_jax(representation):
+    import jax.numpy as jnp
+
+    rng = np.random.default_rng(3)
+    positions = rng.normal(size=(2, 7, 5, 3))
+    values = preprocess.to_representation(positions, representation)
+    np.testing.assert_allclose(preprocess.from_representation(values, representation), positions, atol=1e-12)
+    jax_values = preprocess.to_representation(jnp.asarray(positions, jnp.float32), representation)
+    np.testing.assert_allclose(np.asarray(jax_values), values, atol=1e-5)
+
+
+def test_velocity_representation_stores_the_roots_horizontal_steps():
+    positions = np.zeros((6, 2, 3))
+    positions[:, 0, 2] = np.arange(6) * 0.5        # walking forward half a unit a frame
+    positions[:, 0, 1] = 9.0 + np.arange(6) * 0.1  # the height stays absolute
+    positions[:, 1] = positions[:, 0] + [1.0, 2.0, 3.0]
+    values = preprocess.to_representation(positions, "velocity")
+    np.testing.assert_allclose(values[1:, 0, 2], 0.5)
+    np.testing.assert_allclose(values[0, 0], positions[0, 0])
+    np.testing.assert_allclose(values[:, 0, 1], positions[:, 0, 1])
+    np.testing.assert_allclose(values[:, 1], np.broadcast_to([1.0, 2.0, 3.0], (6, 3)))
+    with pytest.raises(ValueError, match="representation must be one of"):
+        preprocess.to_representation(positions, "euler")

@@ -108,3 +108,45 @@ def test_reconstruction_in_file_units_weighs_each_coordinate_by_its_std():
     np.testing.assert_allclose(weighted[0] / weighted[1], 100.0, rtol=1e-4)
     with pytest.raises(ValueError, match="standard deviations"):
         LossConfig.from_config(config).position_scale(2)
+
+
+def test_root_path_term_sums_the_step_errors_over_the_valid_frames():
+    x = jnp.zeros((1, 4, 2, 3))
+    stepped = x.at[:, :, 0, 2].set(1.0)  # every root step off by one: the path is off by 1, 2, 3, 4
+    mask = jnp.ones((1, 4), bool)
+    extra = losses.reconstruction(stepped, x, mask, path_weight=1.0) - losses.reconstruction(stepped, x, mask)
+    # The path term averages (1 + 4 + 9 + 16) over 4 frames and the two horizontal coordinates.
+    np.testing.assert_allclose(extra, 30 / 8, rtol=1e-6)
+    short = jnp.array([[True, True, False, False]])  # padded frames neither add to nor count in the path
+    extra = losses.reconstruction(stepped, x, short, path_weight=1.0) - losses.reconstruction(stepped, x, short)
+    np.testing.assert_allclose(extra, 5 / 4, rtol=1e-6)
+    lateral = x.at[:, :, 0, 1].set(1.0)  # the height is absolute: no path error from it
+    np.testing.assert_allclose(losses.reconstruction(lateral, x, mask, path_weight=1.0),
+                               losses.reconstruction(lateral, x, mask), rtol=1e-6)
+
+
+def test_root_path_needs_the_velocity_representation():
+    from jaxstyle.config import base_config
+    from jaxstyle.training.losses_config import LossConfig
+
+    config = base_config()
+    config.loss.root_path = 1.0
+    with pytest.raises(ValueError, match="representation='velocity'"):
+        LossConfig.from_config(config)
+    config.data.representation = "velocity"
+    assert LossConfig.from_config(config).root_path == 1.0
+
+
+def test_foot_skate_counts_only_planted_consecutive_valid_frames():
+    positions = jnp.zeros((1, 4, 3, 3))
+    positions = positions.at[0, :, 2, 0].set(jnp.array([0.0, 1.0, 3.0, 3.0]))  # joint 2 slides in x
+    positions = positions.at[0, :, 2, 1].set(jnp.array([0.0, 5.0, 0.0, 9.0]))  # height changes are free
+    planted = jnp.ones((1, 4, 1), bool)
+    mask = jnp.ones((1, 4), bool)
+    # steps 1, 2, 0 in x (z still): (1 + 4 + 0) over 3 frame pairs x 2 horizontal coordinates
+    np.testing.assert_allclose(losses.foot_skate(positions, planted, mask, (2,)), 5 / 6, rtol=1e-6)
+    lifted = planted.at[0, 1, 0].set(False)  # the foot is up on frame 1: only the step 2 -> 3 counts
+    np.testing.assert_allclose(losses.foot_skate(positions, lifted, mask, (2,)), 0.0, atol=1e-7)
+    short = jnp.array([[True, True, False, False]])  # the padded frames do not count
+    np.testing.assert_allclose(losses.foot_skate(positions, planted, short, (2,)), 1 / 2, rtol=1e-6)
+    np.testing.assert_allclose(losses.foot_skate(positions, planted, mask, (1,)), 0.0, atol=1e-7)

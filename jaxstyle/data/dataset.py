@@ -45,7 +45,7 @@ class DataSpec:
     origin: bool = True          # first frame's root at x = z = 0
     facing: bool = True          # first frame facing +z
     placement: str = "window"    # "window": re-place every window at its own first frame; "clip": once per clip
-    representation: str = "local"  # "local": joints relative to the root (+ root trajectory); "global"
+    representation: str = "local"  # "local": joints relative to the root (+ root trajectory); "velocity"; "global"
     val_fraction: float = 0.15
     split_seed: int = 0
     synthetic_contents: int = 6  # synthetic contents per action (each rendered in all 8 styles)

@@ -200,29 +200,41 @@ def length_mask(lengths: np.ndarray, window: int) -> np.ndarray:
     return np.arange(window)[None, :] < np.asarray(lengths)[:, None]
 
 
-REPRESENTATIONS = ("local", "global")
+REPRESENTATIONS = ("local", "global", "velocity")
 
 
 def to_representation(positions, representation: str = "local"):
-    """Positions [..., J, 3] as the model sees them.
+    """Positions [..., T, J, 3] as the model sees them.
 
     "local": every joint but the root relative to the root, the root where it
-    is (its trajectory in the window's canonical frame). "global": unchanged.
-    Works on NumPy and JAX arrays.
+    is (its trajectory in the window's canonical frame). "velocity": as
+    "local", but the root's horizontal coordinates (x, z) are its frame-to-frame
+    steps (frame 0 keeps its position), so a change of pace is a change of
+    scale, not of a ramp. "global": unchanged. Works on NumPy and JAX arrays.
     """
+    if representation not in REPRESENTATIONS:
+        raise ValueError(f"representation must be one of {', '.join(REPRESENTATIONS)}, got {representation!r}")
     if representation == "global":
         return positions
-    root = positions[..., :1, :]
     xp = np if isinstance(positions, np.ndarray) else _jnp()
-    return xp.concatenate([root, positions[..., 1:, :] - root], axis=-2)
+    root = positions[..., :1, :]
+    if representation == "velocity":
+        root = xp.concatenate([root[..., :1, :, :], xp.diff(root, axis=-3)], axis=-3)
+        root = xp.concatenate([root[..., 0:1], positions[..., :1, 1:2], root[..., 2:3]], axis=-1)
+    return xp.concatenate([root, positions[..., 1:, :] - positions[..., :1, :]], axis=-2)
 
 
 def from_representation(values, representation: str = "local"):
-    """The inverse of ``to_representation``: world positions [..., J, 3]."""
+    """The inverse of ``to_representation``: world positions [..., T, J, 3]."""
+    if representation not in REPRESENTATIONS:
+        raise ValueError(f"representation must be one of {', '.join(REPRESENTATIONS)}, got {representation!r}")
     if representation == "global":
         return values
-    root = values[..., :1, :]
     xp = np if isinstance(values, np.ndarray) else _jnp()
+    root = values[..., :1, :]
+    if representation == "velocity":
+        path = xp.cumsum(root, axis=-3)
+        root = xp.concatenate([path[..., 0:1], root[..., 1:2], path[..., 2:3]], axis=-1)
     return xp.concatenate([root, values[..., 1:, :] + root], axis=-2)
 
 

@@ -23,7 +23,7 @@ import ml_collections
 import numpy as np
 from absl import logging
 
-from jaxstyle import compilation, data
+from jaxstyle import compilation, contacts, data
 from jaxstyle.data import augment, pairs
 from jaxstyle.data.sampler import BalancedSampler
 from jaxstyle.models import ModelConfig
@@ -96,6 +96,7 @@ class _Session:
     start: int
     last_good: int | None
     pair_table: pairs.PairTable | None
+    foot_contacts: bool  # batches carry the content's foot contacts (loss.foot_contact)
     writer: MetricsWriter
     progress: Progress
     summary: dict[str, Any] = dataclasses.field(default_factory=dict)
@@ -130,7 +131,7 @@ def _setup(config: ml_collections.ConfigDict, workdir: pathlib.Path) -> _Session
     augment.mirror_flags(int(config.seed), 0, 1, mirror_p)  # rejects a bad probability before any work
     ModelConfig.from_config(config)  # rejects bad sizes before any data work
     ds = load_data(config)
-    loss_cfg = LossConfig.from_config(config, ds.std)
+    loss_cfg = LossConfig.from_config(config, ds.std, ds.mean)
     model_cfg = run_files.model_config(config, ds.actions, ds.styles)
     logging.info("data: %s%s, %d training and %d validation windows (cache %s)", ds.spec.dataset,
                  " (SYNTHETIC)" if ds.spec.dataset == "synthetic" else "", len(ds.train_indices),
@@ -155,6 +156,7 @@ def _setup(config: ml_collections.ConfigDict, workdir: pathlib.Path) -> _Session
         config=config, branches=branches, ds=ds, sampler=sampler, mesh=mesh, graphdefs=graphdefs, chunk=chunk,
         train_state=train_state, ckpt=ckpt, start=start, last_good=start or None,
         pair_table=pairs.pair_table(ds) if "stylizer" in branches and loss_cfg.pair else None,
+        foot_contacts="stylizer" in branches and bool(loss_cfg.foot_contact),
         writer=MetricsWriter(workdir, enabled=jax.process_index() == 0),
         progress=Progress(int(tc.num_steps), start, bool(tc.progress_bar) and jax.process_index() == 0))
 
@@ -226,11 +228,15 @@ def _chunk_batches(s: _Session, steps: np.ndarray) -> dict[str, jax.Array]:
     batches = []
     for t in steps:
         idx = s.sampler.batch(int(t))
-        x, flip = ds.motion(idx), None
+        positions, flip = ds.windows[idx], None
         if mirror_p > 0:
             flip = augment.mirror_flags(seed, int(t), len(idx), mirror_p)
-            x = np.where(flip[:, None, None, None], ds.normalize(augment.mirror(ds.windows[idx])), x)
-        batch = {"motion": x, "mask": ds.mask[idx], "style": ds.style[idx], "action": ds.action[idx]}
+            positions = np.where(flip[:, None, None, None], augment.mirror(positions), positions)
+        batch = {"motion": ds.normalize(positions), "mask": ds.mask[idx], "style": ds.style[idx],
+                 "action": ds.action[idx]}
+        if s.foot_contacts:
+            batch["contacts"] = np.stack([contacts.detect(p[:n], ds.spec.fps, ds.height)[np.minimum(
+                np.arange(len(p)), n - 1)] for p, n in zip(positions, ds.lengths[idx])])
         if s.pair_table is not None:
             batch.update(pairs.batch_targets(s.pair_table, ds, idx, idx[np.asarray(cross_partner(len(idx)))], flip))
         batches.append(batch)

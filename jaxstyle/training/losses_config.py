@@ -23,20 +23,46 @@ class LossConfig:
     # representation by its standard deviation (scale, set from the data): errors count as in
     # file units, so a root that drifts costs what it costs in the world, not 1/std of it.
     file_units: float = 0.0
+    # With data.representation = "velocity" the root's x/z are steps; root_path weighs the error of
+    # the path they sum to (the drift a step error causes), in the same units as the position terms.
+    root_path: float = 0.0
+    # foot_contact > 0: where the content's foot is planted (``jaxstyle.contacts``), the restyled
+    # window's foot must not slide either, so its root has to travel as its legs step. Needs the
+    # data's statistics (mean, std) and representation to turn model values into positions.
+    foot_contact: float = 0.0
+    representation: str = "local"
+    mean: tuple[float, ...] = ()
+    std: tuple[float, ...] = ()
     scale: tuple[float, ...] = ()
     gen_recon: float = 1.0
     kl: float = 1e-3
 
     @classmethod
-    def from_config(cls, config: Any, std=None) -> "LossConfig":
-        """From config.loss; `std` [J, 3] (the data's standardisation) is needed when loss.file_units is on."""
-        fields = {f.name for f in dataclasses.fields(cls)} - {"scale"}
+    def from_config(cls, config: Any, std=None, mean=None) -> "LossConfig":
+        """From config.loss; `std` and `mean` [J, 3] (the data's standardisation) are needed when
+        loss.file_units (std) or loss.foot_contact (both) is on."""
+        fields = {f.name for f in dataclasses.fields(cls)} - {"scale", "mean", "std", "representation"}
         cfg = cls(**{k: float(config.loss[k]) for k in config.loss.keys() if k in fields})
+        if cfg.root_path and config.data.representation != "velocity":
+            raise ValueError("config.loss.root_path needs config.data.representation='velocity' "
+                             f"(the root's x/z as steps), got {config.data.representation!r}")
         if cfg.file_units and std is not None:
             flat = [float(v) for v in np.asarray(std, np.float64).reshape(-1)]
             mean_sq = sum(v * v for v in flat) / len(flat)
             cfg = dataclasses.replace(cfg, scale=tuple(v / mean_sq ** 0.5 for v in flat))
+        if cfg.foot_contact and std is not None and mean is not None:
+            cfg = dataclasses.replace(cfg, representation=str(config.data.representation), std=_flat(std),
+                                      mean=_flat(mean))
         return cfg
+
+    def positions(self, values):
+        """Positions [B, T, J, 3] in units of the data's mean spread, from model values (for foot_contact)."""
+        if not self.std:
+            raise ValueError("loss.foot_contact needs the data's statistics (LossConfig.from_config(config, std, mean))")
+        from jaxstyle.data.dataset import denormalize
+        std = np.asarray(self.std, np.float32).reshape(values.shape[-2:])
+        mean = np.asarray(self.mean, np.float32).reshape(values.shape[-2:])
+        return denormalize(values, mean, std, self.representation) / float(np.sqrt(np.mean(std ** 2)))
 
     def position_scale(self, joints: int):
         """[J, 3] weights of the stylizer's position errors (None: plain standardised units)."""
@@ -45,3 +71,7 @@ class LossConfig:
         if len(self.scale) != joints * 3:
             raise ValueError("loss.file_units needs the data's standard deviations (LossConfig.from_config(config, std))")
         return np.asarray(self.scale, np.float32).reshape(joints, 3)
+
+
+def _flat(array) -> tuple[float, ...]:
+    return tuple(float(v) for v in np.asarray(array, np.float64).reshape(-1))

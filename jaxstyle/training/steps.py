@@ -17,7 +17,7 @@ import jax.numpy as jnp
 import optax
 from flax import nnx
 
-from jaxstyle import losses
+from jaxstyle import losses, skeleton
 from jaxstyle.training import state
 from jaxstyle.training.losses_config import LossConfig
 
@@ -55,7 +55,7 @@ def stylizer_loss(graphdef: nnx.GraphDef, params: nnx.State, batch: Batch, key: 
     cf = model.content_features(x, m)
     code = model.label_code(batch["style"]) if model.label_conditioned else model.style_code(sf, m)
     scale = cfg.position_scale(x.shape[2])
-    terms = {"recon": losses.reconstruction(model.inject(cf, code, m), x, m, cfg.velocity, scale)}
+    terms = {"recon": losses.reconstruction(model.inject(cf, code, m), x, m, cfg.velocity, scale, cfg.root_path)}
     total = cfg.recon * terms["recon"]
     if cfg.style_con:
         terms["style_con"] = losses.supervised_contrastive(model.style_embedding(sf, m), batch["style"],
@@ -69,11 +69,11 @@ def stylizer_loss(graphdef: nnx.GraphDef, params: nnx.State, batch: Batch, key: 
         # The style code of a same-style window of another action must rebuild x as well as x's own
         # code does: the code may carry style, but not the action or the posture of its window.
         swapped = model.inject(cf, code[same_style_partner(x.shape[0])], m)
-        terms["style_swap"] = losses.reconstruction(swapped, x, m, cfg.velocity, scale)
+        terms["style_swap"] = losses.reconstruction(swapped, x, m, cfg.velocity, scale, cfg.root_path)
         total = total + cfg.style_swap * terms["style_swap"]
-    if cfg.pair or cfg.style_cycle:
+    if cfg.pair or cfg.style_cycle or cfg.foot_contact:
         terms.update(_restyle_terms(model, batch, cf, code, cfg))
-        total = total + cfg.pair * terms.get("pair", 0.0) + cfg.style_cycle * terms.get("style_cycle", 0.0)
+        total = total + sum(getattr(cfg, t) * terms[t] for t in ("pair", "style_cycle", "foot_contact") if t in terms)
     if cfg.content_pre:
         partner = partner_in_square(x.shape[0])
         transferred = model.inject(cf, code[partner], m)
@@ -90,6 +90,8 @@ def _restyle_terms(model, batch: Batch, cf: jax.Array, code: jax.Array, cfg: Los
     (``batch["target"]``, where ``batch["target_valid"]``). style_cycle: the
     style code of the restyled window against the reference's code (held fixed),
     so the result must carry the reference's style as the style extractor sees it.
+    foot_contact: the restyled window's feet stay still where the content's are
+    planted (``batch["contacts"]``).
     """
     x, m = batch["motion"], batch["mask"]
     ref_code = code[cross_partner(x.shape[0])]
@@ -98,10 +100,12 @@ def _restyle_terms(model, batch: Batch, cf: jax.Array, code: jax.Array, cfg: Los
     if cfg.pair:
         valid = m & batch["target_valid"][:, None]
         terms["pair"] = losses.reconstruction(restyled, batch["target"], valid, cfg.velocity,
-                                              cfg.position_scale(x.shape[2]))
+                                              cfg.position_scale(x.shape[2]), cfg.root_path)
     if cfg.style_cycle:
         cycled = model.style_code(model.style_features(restyled, m), m)
         terms["style_cycle"] = jnp.mean(jnp.square(cycled - jax.lax.stop_gradient(ref_code)))
+    if cfg.foot_contact:
+        terms["foot_contact"] = losses.foot_skate(cfg.positions(restyled), batch["contacts"], m, skeleton.FOOT_JOINTS)
     return terms
 
 
