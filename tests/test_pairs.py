@@ -196,9 +196,11 @@ def test_training_with_the_restyle_losses_logs_their_terms(tmp_path):
     from jaxstyle.training import train
     config = tiny_config(tmp_path / "cache", **{"loss.pair": 1.0, "loss.style_cycle": 1.0, "loss.style_swap": 1.0,
                                                 "loss.file_units": 1.0, "model.output_residual": True,
-                                                "model.injection": "residual", "train.generator": False})
+                                                "model.injection": "residual", "train.generator": False,
+                                                "loss.foot_contact": 1.0})
     train(config, tmp_path / "run")
     records = [json.loads(line) for line in (tmp_path / "run" / "metrics.jsonl").read_text().splitlines()]
     logged = [r for r in records if "stylizer/pair" in r]
     assert logged and all(np.isfinite(r["stylizer/pair"]) and r["stylizer/pair"] > 0 for r in logged)
     assert all("stylizer/style_cycle" in r for r in logged)
+    assert all(np.isfinite(r["stylizer/foot_contact"]) and r["stylizer/foot_contact"] >= 0 for r in logged)

@@ -103,7 +103,8 @@ def _batch(seed=0, b=8, t=8):
             "style": np.repeat(np.arange(b // 2), 2)[rng.permutation(b)].astype(np.int32) % 8,
             "action": (np.arange(b) % 3).astype(np.int32),
             "target": rng.normal(size=(b, t, 21, 3)).astype(np.float32),
-            "target_valid": np.arange(b) % 3 != 0}
+            "target_valid": np.arange(b) % 3 != 0,
+            "contacts": rng.random((b, t, 4)) < 0.5}
 
 
 @pytest.mark.parametrize("branch", ["stylizer", "generator"])
@@ -115,7 +116,9 @@ def test_sharded_step_equals_single_device_step(branch):
     # Plain SGD: Adam turns gradients that are zero up to rounding into +-lr steps, which
     # would compare rounding noise rather than the sharded computation.
     tx = optax.sgd(0.05)
-    loss_cfg = LossConfig(content_pre=1.0, style_swap=1.0, pair=1.0, style_cycle=1.0)  # every optional term on
+    # foot_contact is small: on random motion its gradient would dwarf the rest and amplify rounding.
+    loss_cfg = LossConfig(content_pre=1.0, style_swap=1.0, pair=1.0, style_cycle=1.0, foot_contact=0.01,
+                          mean=(0.0,) * 63, std=(1.0,) * 63)  # every optional term on
     results = []
     for mesh in (sharding.make_mesh(devices[:1]), sharding.make_mesh(devices[:2])):
         graphdef, params = state.create(branch, cfg, 0)  # fresh: the step donates its inputs
@@ -131,7 +134,8 @@ def test_sharded_step_equals_single_device_step(branch):
         results.append((jax.device_get(p), jax.device_get(metrics)))
     (p1, m1), (p2, m2) = results
     if branch == "stylizer":
-        assert {"recon", "style_con", "content_con", "content_pre", "style_swap", "pair", "style_cycle"} <= set(m1)
+        assert {"recon", "style_con", "content_con", "content_pre", "style_swap", "pair", "style_cycle",
+                "foot_contact"} <= set(m1)
     for a, b in zip(jax.tree.leaves(p1), jax.tree.leaves(p2)):
         np.testing.assert_allclose(np.asarray(a), np.asarray(b), atol=5e-5, rtol=1e-4)
     for k in m1:
