@@ -8,7 +8,11 @@ mean per-joint error against the true rendering of the same content in that
 style (file units), and its two parts: the root's position error and the
 error of the pose relative to the root; the root's error is split again into
 its path on the ground (x/z) and its height. The same for leaving the content
-unchanged. Prints one line per run; asserts nothing.
+unchanged. Then, per action, how far the root travels over the window (content,
+truth, result) and how well the result's change of travel follows the truth's;
+and the foot skate (``jaxstyle.contacts``: mean horizontal speed of a foot
+joint while the content's foot is planted, % of the skeleton height per second)
+of the content and of the result. Prints its figures; asserts nothing.
 """
 
 import argparse
@@ -19,7 +23,7 @@ sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
 
 import numpy as np  # noqa: E402
 
-from jaxstyle import inference  # noqa: E402
+from jaxstyle import contacts, inference  # noqa: E402
 
 
 def pairs_of(ds, pool, rng, count=300):
@@ -47,6 +51,30 @@ def error_parts(a, gt, mask):
             f"pose {f(pose):.2f})")
 
 
+def travel_by_action(ds, content, windows, truth, out, n_content, n_truth):
+    last = np.minimum(n_content, n_truth) - 1
+    rows = np.arange(len(content))
+    tc, tg, to = (np.linalg.norm(a[rows, last, 0, ::2], axis=-1) for a in (windows, truth, out))
+    for a, name in enumerate(ds.actions):
+        sel = ds.action[content] == a
+        if sel.sum() < 3:
+            continue
+        corr = np.corrcoef(to[sel] - tc[sel], tg[sel] - tc[sel])[0, 1]
+        print(f"  {name:9s} {sel.sum():3d} windows: root travel content {tc[sel].mean():5.2f}, truth "
+              f"{tg[sel].mean():5.2f}, result {to[sel].mean():5.2f}; end-point error content "
+              f"{np.abs(tg[sel] - tc[sel]).mean():4.2f}, result {np.abs(to[sel] - tg[sel]).mean():4.2f}; "
+              f"corr(result - content, truth - content) {corr:.2f}")
+
+
+def skate(ds, windows, motion, content) -> float:
+    values = []
+    for w, m, n in zip(windows, motion, ds.lengths[content]):
+        v = contacts.skate(m[:n], contacts.detect(w[:n], ds.spec.fps, ds.height), ds.spec.fps)
+        if np.isfinite(v):
+            values.append(100.0 * v / ds.height)
+    return float(np.mean(values)) if values else float("nan")
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--ckpt", action="append", required=True)
@@ -63,8 +91,12 @@ def main():
         out = run.denormalize(run.inject(ds.motion(content), code, ds.mask[content]))
         mask = ds.mask[content] & ds.mask[gt]
         truth = ds.windows[gt]
+        windows = ds.windows[content]
         print(f"{ckpt}: transfer {error_parts(out, truth, mask)}; "
-              f"content unchanged {error_parts(ds.windows[content], truth, mask)}")
+              f"content unchanged {error_parts(windows, truth, mask)}")
+        travel_by_action(ds, content, windows, truth, out, ds.mask[content].sum(1), ds.mask[gt].sum(1))
+        print(f"  foot skate (% height/s): content {skate(ds, windows, windows, content):.2f}, "
+              f"result {skate(ds, windows, out, content):.2f}")
 
 
 if __name__ == "__main__":
