@@ -80,7 +80,8 @@ def stages(content: str, style: str, out: str, ik_steps: int | None) -> dict[str
         return time.perf_counter()
 
     t = time.perf_counter()
-    content_clip, style_clip, run = transfer.load_clip(content), transfer.load_clip(style), load_pretrained()
+    content_clip, style_clip = transfer.load_clip(content), transfer.load_clip(style)
+    run = load_pretrained(branches=("stylizer",))  # what the command line loads for stylize
     t = lap("load", t)
     positions, _ = transfer.stylize(run, content_clip, style_clip)
     t = lap("network", t)
@@ -93,8 +94,19 @@ def stages(content: str, style: str, out: str, ik_steps: int | None) -> dict[str
     lap("write", t)
     error = np.linalg.norm(reached - positions, axis=-1) / restyled.height
     times["error mean %"], times["error max %"] = 100 * float(error.mean()), 100 * float(error.max())
+    times["bone drift %"] = 100 * bone_drift(positions, content_clip.positions) / restyled.height
     times["total"] = time.perf_counter() - t0
     return times
+
+
+def bone_drift(predicted, content) -> float:
+    """Mean |length of a predicted model bone - its length on the content| [units]: what no IK can fit."""
+    import numpy as np
+
+    from jaxstyle import skeleton
+    child, parent = (np.asarray(x) for x in zip(*skeleton.model_edges()))
+    lengths = [np.linalg.norm(p[:, child] - p[:, parent], axis=-1) for p in (predicted, content)]
+    return float(np.abs(lengths[0] - lengths[1]).mean())
 
 
 def run_cli(content, style, out, cache, ik_steps, extra=()):
@@ -138,9 +150,11 @@ def main() -> None:
             stage_args += [] if args.ik_steps is None else ["--ik-steps", str(args.ik_steps)]
             wall, cpu, stdout = child(stage_args, cache)
             times = json.loads(stdout.strip().splitlines()[-1])
-            parts = ", ".join(f"{k} {v:.2f} s" for k, v in times.items() if not k.startswith("error"))
+            parts = ", ".join(f"{k} {v:.2f} s" for k, v in times.items() if not k.endswith("%"))
             print(f"by stage, {label} cache ({cpu:.1f} s CPU): {parts}; written BVH off the predictions by "
-                  f"{times['error mean %']:.2f} % mean, {times['error max %']:.2f} % max (planted feet included)")
+                  f"{times['error mean %']:.2f} % mean, {times['error max %']:.2f} % max (planted feet included); "
+                  f"predicted bones off the content's lengths by {times['bone drift %']:.2f} % on average "
+                  "(all % of the height)")
 
 
 if __name__ == "__main__":

@@ -97,17 +97,18 @@ def _joint_map(path: str | None) -> dict[str, str] | None:
     return None if path is None else retarget.load_map(path)
 
 
-def _load_run(args):
+def _load_run(args, branches: tuple[str, ...]):
+    """The run of --ckpt (the bundled model without it); of an exported model, only `branches` are loaded."""
     from jaxstyle import inference
     if args.ckpt is None:
         if args.step is not None:
             raise _UsageError("--step picks a checkpoint of --ckpt; the bundled model has one step")
-        return inference.load_pretrained()
+        return inference.load_pretrained(branches=branches)
     exported = pathlib.Path(args.ckpt) / inference.CARD_FILE
     if exported.is_file() and not (pathlib.Path(args.ckpt) / "checkpoints").is_dir():
         if args.step is not None:
             raise _UsageError(f"--step: {args.ckpt} is an exported model, it has one step")
-        return inference.load_pretrained(args.ckpt)
+        return inference.load_pretrained(args.ckpt, branches=branches)
     return inference.load_run(args.ckpt, args.step)
 
 
@@ -161,7 +162,7 @@ def _stylize(args) -> None:
     steps = _ik_steps(args)
     content = transfer.load_clip(args.content, _joint_map(args.content_map))
     style = transfer.load_clip(args.style, _joint_map(args.style_map))
-    run = _load_run(args)
+    run = _load_run(args, ("stylizer",))
     print(f"{_describe(run)}: {content.path} ({content.motion.num_frames} frames, "
           f"{content.fps:.0f} fps) in the style of {style.path}")
     positions, views = transfer.stylize(run, content, style)
@@ -203,7 +204,7 @@ def _generate(args) -> None:
         raise _UsageError(f"--out {out}: exists and is not a directory")
     steps = _ik_steps(args)
     style = transfer.load_clip(args.style, _joint_map(args.style_map)) if args.style else None
-    run = _load_run(args)
+    run = _load_run(args, ("generator", "stylizer") if style is not None else ("generator",))
     if args.action not in run.actions:
         raise _UsageError(f"unknown action {args.action!r}; this run knows: {', '.join(run.actions)}")
     size = transfer.training_size(run)

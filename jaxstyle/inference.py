@@ -16,7 +16,7 @@ import dataclasses
 import functools
 import json
 import pathlib
-from typing import Any, Callable
+from typing import Any, Callable, Sequence
 
 import jax
 import ml_collections
@@ -191,11 +191,12 @@ def _pooled_features(model, x, m):
             model.pooled(model.content_channels(model.content_features(x, m)), m))
 
 
-def _abstract_branches(config: ml_collections.ConfigDict, info: dict[str, Any], source: pathlib.Path):
-    """Graph definitions and parameter shapes {branch: ...} of the branches a config trains."""
+def _abstract_branches(config: ml_collections.ConfigDict, info: dict[str, Any], source: pathlib.Path,
+                       only: Sequence[str] | None = None):
+    """Graph definitions and parameter shapes {branch: ...} of the branches a config trains (those in `only`)."""
     try:
         model_cfg = run_files.model_config(config, info["actions"], info.get("styles"))
-        branches = [b for b in state.BRANCHES if bool(config.train[b])]
+        branches = [b for b in state.BRANCHES if bool(config.train[b]) and (only is None or b in only)]
     except (AttributeError, KeyError, ValueError, TypeError) as e:
         raise RunError(f"{source}: not a config this version can read ({e})") from None
     graphdefs, abstracts = {}, {}
@@ -283,12 +284,16 @@ def read_card(directory: str | pathlib.Path) -> dict[str, Any]:
     return card
 
 
-def load_pretrained(directory: str | pathlib.Path | None = None) -> Run:
-    """The bundled model (or an exported one in `directory`) as a Run that ``transfer.stylize`` accepts."""
+def load_pretrained(directory: str | pathlib.Path | None = None, branches: Sequence[str] | None = None) -> Run:
+    """The bundled model (or an exported one in `directory`) as a Run that ``transfer.stylize`` accepts.
+
+    `branches` (e.g. ``("stylizer",)``) loads only those networks, which saves
+    building the others' graphs (about a second at start-up); default: all.
+    """
     directory = pretrained_dir() if directory is None else pathlib.Path(directory)
     card = read_card(directory)
     config = ml_collections.ConfigDict(card["config"])
-    graphdefs, abstracts = _abstract_branches(config, card["dataset"], directory / CARD_FILE)
+    graphdefs, abstracts = _abstract_branches(config, card["dataset"], directory / CARD_FILE, branches)
     path = directory / PARAMS_FILE
     try:
         with np.load(path, allow_pickle=False) as npz:

@@ -22,7 +22,6 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
-from scipy.interpolate import PchipInterpolator
 
 from jaxstyle import bvh, kinematics, quat, skeleton
 from jaxstyle.data.labels import ACTIONS, STYLES
@@ -164,6 +163,8 @@ def _smooth_noise(rng: np.random.Generator, t: np.ndarray, amplitude: float, low
 
 def _keys(t: np.ndarray, duration: float, times: list[float], values: list[float]) -> np.ndarray:
     """A smooth monotone curve through keyframes at fractions `times` of the duration."""
+    from scipy.interpolate import PchipInterpolator  # here: the command line need not import it at start-up
+
     return PchipInterpolator(np.asarray(times) * duration, np.asarray(values, float),
                              extrapolate=True)(np.clip(t, 0, duration))
 
