@@ -1,7 +1,7 @@
 """The command line for a trained run: ``python -m jaxstyle stylize|generate`` (also ``jaxstyle ...``).
 
     python -m jaxstyle stylize --content IN.bvh --style REF.bvh --out OUT.bvh [--ckpt runs/xia] [--render]
-    python -m jaxstyle generate --action walk --style REF.bvh --n 4 --out DIR [--ckpt runs/xia] [--render]
+    python -m jaxstyle generate --action walk --style REF.bvh --n 4 --out DIR [--seconds S] [--ckpt runs/xia] [--render]
 
 Without ``--ckpt`` the model bundled with the package is used
 (``jaxstyle.inference.load_pretrained``). Each writes BVH on a file skeleton
@@ -69,6 +69,9 @@ def _parser() -> argparse.ArgumentParser:
                    help="style reference BVH (without one: the generator's own output, on the training skeleton)")
     g.add_argument("--n", type=int, default=4, help="number of motions (default 4)")
     g.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    g.add_argument("--seconds", type=float, default=None,
+                   help="length of each motion in seconds, chained from overlapping model windows "
+                        "(default: one model window)")
     g.add_argument("--out", required=True, help="output directory")
     return p
 
@@ -194,6 +197,15 @@ def _figure(value: float) -> str:
     return "n/a (no foot contact in the content)" if not np.isfinite(value) else f"{value:.2f}"
 
 
+def _frames(seconds: float | None, fps: float) -> int | None:
+    """The frames of a --seconds at the run's frame rate (None: one model window)."""
+    if seconds is None:
+        return None
+    if not np.isfinite(seconds) or seconds <= 0:
+        raise _UsageError(f"--seconds {seconds:g}: give a positive length in seconds")
+    return max(1, int(round(seconds * fps)))
+
+
 def _generate(args) -> None:
     from jaxstyle import transfer
     if args.n < 1:
@@ -207,7 +219,8 @@ def _generate(args) -> None:
     if args.action not in run.actions:
         raise _UsageError(f"unknown action {args.action!r}; this run knows: {', '.join(run.actions)}")
     size = transfer.training_size(run)
-    motions = transfer.generate(run, args.action, style, args.n, args.seed, size=size)
+    frames = _frames(args.seconds, run.fps)
+    motions = transfer.generate(run, args.action, style, args.n, args.seed, size=size, frames=frames)
     if style is not None:
         template, joints, points = style.motion, style.joints, style.points
         reference_view = transfer.model_frame(run, style, size).to_model(style.positions) * (style.size / size)
@@ -217,7 +230,8 @@ def _generate(args) -> None:
         reference_view = None
     template = bvh.select_frames(template, slice(0, 1))
     label = f"in the style of {style.path}" if style else "(no style reference)"
-    print(f"{_describe(run)}: {args.n} x {args.action!r} {label}")
+    print(f"{_describe(run)}: {args.n} x {args.action!r} {label}, {motions.shape[1]} frames at {run.fps:g} fps "
+          f"({motions.shape[1] / run.fps:.2f} s) each")
     results = []
     for motion in motions:
         height = retarget.skeleton_height(motion)

@@ -207,28 +207,134 @@ def stylize(run: Run, content: Clip, style: Clip) -> tuple[np.ndarray, dict[str,
 
 
 def generate(run: Run, action: str, style: Clip | None, n: int, seed: int,
-             size: float | None = None) -> np.ndarray:
+             size: float | None = None, frames: int | None = None) -> np.ndarray:
     """N motions [n, T, 21, 3] of an action, in the reference's style when one is given.
 
-    Positions are in the model frame scaled to the reference's units (or the
-    training units without a reference), at the run's frame rate.
+    T is one model window, or `frames` when given: longer motions are chained
+    from overlapping windows (``chain_windows``). Positions are in the model
+    frame scaled to the reference's units (or the training units without a
+    reference), at the run's frame rate.
     """
     run.require("generator")
     if action not in run.actions:
         raise TransferError(f"unknown action {action!r}; this run knows: {', '.join(run.actions)}")
+    if frames is not None and frames < MIN_FRAMES:
+        raise TransferError(f"{frames} frames ({frames / run.fps:.2f} s) asked for; at least {MIN_FRAMES} "
+                            f"({MIN_FRAMES / run.fps:.2f} s) are needed")
     size = training_size(run) if size is None else size
-    actions = np.full((n,), run.actions.index(action), np.int32)
-    key = jax.random.fold_in(jax.random.key(seed), 0)
-    motion = chunked(run.generate, actions, key=key, size=16)
-    mask = np.ones(motion.shape[:2], bool)
-    scale = 1.0
+    code = None
     if style is not None:
         run.require("stylizer")
         code = reference_code(run, style, size)
+    if frames is None:
+        motion = _window_motions(run, action, n, seed, code)
+    else:
+        motion = _long_motions(run, action, n, seed, frames, code)
+    scale = 1.0 if style is None else size / style.size
+    return motion / scale
+
+
+def _sample_windows(run: Run, action: str, count: int, seed: int) -> np.ndarray:
+    """`count` standardised generator windows [count, T, 21, 3] of an action."""
+    actions = np.full((count,), run.actions.index(action), np.int32)
+    key = jax.random.fold_in(jax.random.key(seed), 0)
+    return chunked(run.generate, actions, key=key, size=16)
+
+
+def _window_motions(run: Run, action: str, n: int, seed: int, code: np.ndarray | None) -> np.ndarray:
+    """One generator window per motion [n, T, 21, 3] (model frame), restyled by `code` when given."""
+    motion = _sample_windows(run, action, n, seed)
+    if code is not None:
+        mask = np.ones(motion.shape[:2], bool)
         codes = np.ascontiguousarray(np.broadcast_to(code, (n,) + code.shape))
         motion = chunked(run.inject, motion, codes, mask, size=16)
-        scale = size / style.size
-    return run.denormalize(motion).astype(np.float64) / scale
+    return run.denormalize(motion).astype(np.float64)
+
+
+def _long_motions(run: Run, action: str, n: int, seed: int, frames: int, code: np.ndarray | None) -> np.ndarray:
+    """Motions [n, frames, 21, 3] (model frame) chained from generator windows, restyled by `code` when given."""
+    starts, _ = continuation_starts(frames, run.window)
+    per_motion = 1 + (len(starts) - 1) * CANDIDATES
+    windows = run.denormalize(_sample_windows(run, action, n * per_motion, seed)).astype(np.float64)
+    windows = windows.reshape((n, per_motion) + windows.shape[1:])
+    motions = [chain_windows(w[0], w[1:].reshape((len(starts) - 1, CANDIDATES) + w.shape[1:]), frames)
+               for w in windows]
+    if code is not None:
+        motions = [stylize_positions(run, m, code) for m in motions]
+    return np.stack(motions)
+
+
+# -- longer motions from generator windows ---------------------------------------------------
+# Each further window is one of CANDIDATES draws of the generator. Each draw is turned and moved on
+# the ground so that its first SEAM_OVERLAP frames lie as close as they can on the motion's last
+# SEAM_OVERLAP frames (so the root path goes on from where it was, never back to the origin), then
+# cross-faded in over those frames; the draw kept is the one whose seam is smoothest (least joint
+# acceleration across it) and closest (least distance between the two over the overlap).
+
+SEAM_OVERLAP = 8
+CANDIDATES = 16
+# Frames on either side of the cross-fade over which the acceleration of a seam is measured.
+SEAM_CONTEXT = 3
+
+
+def continuation_starts(frames: int, window: int) -> tuple[np.ndarray, int]:
+    """Start frames of the windows a motion of `frames` frames is chained from, and their overlap.
+
+    Window k > 0 is cross-faded in over frames [starts[k], starts[k] + overlap).
+    """
+    overlap = min(SEAM_OVERLAP, window // 2)
+    hop = window - overlap
+    count = 1 + max(0, -(-(frames - window) // hop))
+    return np.arange(count) * hop, overlap
+
+
+def ground_fit(source: np.ndarray, target: np.ndarray) -> tuple[float, float, np.ndarray]:
+    """The turn about +y and shift on the ground that best put points `source` [..., 3] on `target`.
+
+    Returns (cos, sin) for ``preprocess.turn_y`` and the shift [3] (y = 0): least squares over x and z.
+    """
+    p = source.reshape(-1, 3)[:, [0, 2]]
+    q = target.reshape(-1, 3)[:, [0, 2]]
+    pc, qc = p - p.mean(0), q - q.mean(0)
+    a = float((pc * qc).sum())
+    b = float((qc[:, 0] * pc[:, 1] - qc[:, 1] * pc[:, 0]).sum())
+    norm = np.hypot(a, b)
+    cos, sin = (1.0, 0.0) if norm < 1e-12 else (a / norm, b / norm)
+    turned = preprocess.turn_y(np.array([p.mean(0)[0], 0.0, p.mean(0)[1]]), cos, sin)
+    shift = np.array([q.mean(0)[0] - turned[0], 0.0, q.mean(0)[1] - turned[2]])
+    return cos, sin, shift
+
+
+def crossfade_weights(overlap: int) -> np.ndarray:
+    """Weights [overlap] of the incoming window, rising smoothly from near 0 to near 1."""
+    return 0.5 - 0.5 * np.cos(np.pi * (np.arange(overlap) + 1.0) / (overlap + 1.0))
+
+
+def continue_motion(motion: np.ndarray, candidates: np.ndarray, overlap: int) -> np.ndarray:
+    """`motion` [F, J, 3] continued by the best of `candidates` [K, T, J, 3]: [F - overlap + T, J, 3]."""
+    tail = motion[-overlap:]
+    w = crossfade_weights(overlap)[:, None, None]
+    before = motion[-overlap - SEAM_CONTEXT:-overlap]
+    best, best_cost = None, np.inf
+    for candidate in candidates:
+        cos, sin, shift = ground_fit(candidate[:overlap], tail)
+        placed = preprocess.turn_y(candidate, cos, sin) + shift
+        seam = (1.0 - w) * tail + w * placed[:overlap]
+        across = np.concatenate([before, seam, placed[overlap:overlap + SEAM_CONTEXT]])
+        cost = (np.linalg.norm(np.diff(across, 2, axis=0), axis=-1).mean()
+                + np.linalg.norm(placed[:overlap] - tail, axis=-1).mean())
+        if cost < best_cost:
+            best, best_cost = np.concatenate([motion[:-overlap], seam, placed[overlap:]]), cost
+    return best
+
+
+def chain_windows(first: np.ndarray, candidates: np.ndarray, frames: int) -> np.ndarray:
+    """One motion [frames, J, 3] from a first window [T, J, 3] and candidates [N - 1, K, T, J, 3] per further window."""
+    _, overlap = continuation_starts(frames, first.shape[0])
+    motion = first
+    for group in candidates:
+        motion = continue_motion(motion, group, overlap)
+    return motion[:frames]
 
 
 def to_bvh(template: bvh.Motion, joints: list[int], points: np.ndarray, targets: np.ndarray,

@@ -1,6 +1,7 @@
 """Inverse kinematics, whole-clip style transfer (windows, blending, resampling, scaling) and the CLI."""
 
 import dataclasses
+import re
 import shutil
 import subprocess
 import sys
@@ -240,6 +241,22 @@ def test_generate_writes_n_different_motions(tiny_run, clips, tmp_path, cli):
     assert not np.allclose(motions[0], motions[1])
     written = bvh.read(tmp_path / "gen" / "run_00.bvh")
     assert written.names == bvh.read(clips["angry"]).names and written.num_frames == 8
+
+
+def test_generate_seconds_writes_motions_of_that_length(tiny_run, clips, tmp_path, cli):
+    proc = cli("generate", "--ckpt", tiny_run, "--action", "walk", "--style", clips["angry"], "--n", 2,
+                "--seconds", 2.5, "--out", tmp_path / "long", "--ik-steps", 5)
+    assert proc.returncode == 0, proc.stderr
+    assert "25 frames at 10 fps (2.50 s) each" in proc.stdout
+    for i in range(2):
+        written = bvh.read(tmp_path / "long" / f"walk_{i:02d}.bvh")
+        assert written.num_frames == 25 and written.num_frames * written.frame_time == pytest.approx(2.5)
+        assert np.load(tmp_path / "long" / f"walk_{i:02d}.npy").shape == (25, skeleton.NUM_JOINTS, 3)
+    for seconds, needle in [(0, "--seconds 0: give a positive length"),
+                            (0.5, r"5 frames \(0.50 s\) asked for; at least 8")]:
+        proc = cli("generate", "--ckpt", tiny_run, "--action", "walk", "--seconds", seconds,
+                   "--out", tmp_path / "bad")
+        assert proc.returncode == 2 and re.search(needle, proc.stderr), proc.stderr
 
 
 def test_ik_output_agrees_with_an_independent_reader(tiny_run, clips, tmp_path, cli):
