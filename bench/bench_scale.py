@@ -6,10 +6,13 @@ Writes a folder of 100STYLE-named BVH files (``<Style>/<Style>_<kind>.bvh``,
 100 styles x the 10 file kinds) into a temporary directory outside the
 repository, each cut from the 100STYLE reference clip (../shared/data/100style)
 at its own start frame, tiled past its end, and moved on the ground, so that
-no two files are equal. Then runs ``train.py --config configs/xia.py
+no two files are equal. Then builds the preprocessing cache with
+``python -m jaxstyle.data DIR`` (the settings of configs/xia.py: 30 fps,
+32-frame windows, stride 4) and prints its seconds and peak memory, and runs
+``train.py --config configs/xia.py
 --config.dataset=folder --config.data_dir=DIR`` for a few steps twice: once
-with an empty preprocessing cache (the cache is built) and once more on the
-cache it built. For each it prints the seconds from start to the first logged
+with an empty training cache (the data cache is built again inside train.py)
+and once more on the cache it built. For each it prints the seconds from start to the first logged
 training step and the peak resident memory of the train.py process
 (``os.wait4``'s max RSS; memory-mapped clip frames that were read count in it).
 
@@ -36,6 +39,7 @@ from jaxstyle import bvh  # noqa: E402
 KINDS = ("FW", "BW", "FR", "BR", "ID", "SR", "SW", "TR1", "TR2", "TR3")
 SOURCE = REPO.parent / "shared" / "data" / "100style" / "angry_reference.bvh"
 STEP_LINE = re.compile(r"step \d+/\d+ ")
+DATA_LINE = re.compile(r"\] data: ")
 
 
 def write_folder(root: pathlib.Path, frames: int, clip_frames: int, styles: int = 100) -> tuple[int, int]:
@@ -59,8 +63,30 @@ def write_folder(root: pathlib.Path, frames: int, clip_frames: int, styles: int 
     return files, written
 
 
+def _run(command: list[str]) -> tuple[float, int, int, list[str]]:
+    """(seconds, peak RSS in KiB, exit code, last output lines) of a child process."""
+    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    start = time.perf_counter()
+    proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
+    tail = proc.stdout.read().splitlines()[-20:]
+    _, status, usage = os.wait4(proc.pid, 0)
+    return time.perf_counter() - start, usage.ru_maxrss, os.waitstatus_to_exitcode(status), tail
+
+
+def build_cache(data_dir: pathlib.Path, cache_dir: pathlib.Path) -> int:
+    """Prints the seconds and peak RSS of ``python -m jaxstyle.data`` building the folder's cache entry."""
+    seconds, rss, code, tail = _run([sys.executable, "-m", "jaxstyle.data", str(data_dir), "--cache-dir",
+                                     str(cache_dir), "--fps", "30", "--window", "32", "--stride", "4"])
+    first = next((line for line in tail if line.startswith("dataset folder")), "(no summary line)")
+    print(f"python -m jaxstyle.data (builds the cache): {seconds:.1f} s, peak RSS {rss / 1024:.0f} MiB "
+          f"(exit {code}); {first}", flush=True)
+    if code != 0:
+        print("\n".join(tail), file=sys.stderr)
+    return code
+
+
 def train_once(data_dir: pathlib.Path, cache_dir: pathlib.Path, workdir: pathlib.Path, steps: int):
-    """(seconds to the first logged step, seconds in all, peak RSS in MiB, return code) of one train.py run."""
+    """(seconds to the data loaded, to the first logged step, in all; peak RSS in MiB; exit code) of a train.py run."""
     command = [sys.executable, str(REPO / "train.py"), "--config", str(REPO / "configs" / "xia.py"),
                "--config.dataset=folder", f"--config.data_dir={data_dir}", f"--config.cache_dir={cache_dir}",
                f"--config.train.num_steps={steps}", "--config.train.log_every=1",
@@ -69,9 +95,11 @@ def train_once(data_dir: pathlib.Path, cache_dir: pathlib.Path, workdir: pathlib
     env = {**os.environ, "PYTHONPATH": str(REPO)}
     start = time.perf_counter()
     proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
-    first, tail = None, []
+    loaded, first, tail = None, None, []
     for line in proc.stdout:
         tail = (tail + [line])[-20:]
+        if loaded is None and DATA_LINE.search(line):
+            loaded = time.perf_counter() - start
         if first is None and STEP_LINE.search(line):
             first = time.perf_counter() - start
     _, status, usage = os.wait4(proc.pid, 0)
@@ -79,7 +107,11 @@ def train_once(data_dir: pathlib.Path, cache_dir: pathlib.Path, workdir: pathlib
     code = os.waitstatus_to_exitcode(status)
     if code != 0:
         print("".join(tail), file=sys.stderr)
-    return first, total, usage.ru_maxrss / 1024, code
+    return loaded, first, total, usage.ru_maxrss / 1024, code
+
+
+def _seconds(value: float | None) -> str:
+    return "n/a (no such log line)" if value is None else f"{value:.1f} s"
 
 
 def main() -> int:
@@ -101,12 +133,15 @@ def main() -> int:
         files, frames = write_folder(data, args.frames, args.clip_frames)
         size = sum(f.stat().st_size for f in data.rglob("*.bvh")) / 2 ** 30
         print(f"folder {data}: {files} files, {frames} frames at 60 Hz ({frames / 60 / 3600:.1f} h), "
-              f"{size:.2f} GiB of BVH, written in {time.perf_counter() - start:.0f} s")
+              f"{size:.2f} GiB of BVH, written in {time.perf_counter() - start:.0f} s", flush=True)
+        if build_cache(data, base / "data-cache") != 0:
+            return 1
         for name in ("empty cache (builds it)", "cache built above"):
-            first, total, rss, code = train_once(data, base / "cache", base / f"run-{name[:5]}", args.steps)
-            first_text = "n/a (no step logged)" if first is None else f"{first:.1f} s"
-            print(f"train.py, {args.steps} steps, {name}: first training step logged after {first_text}, "
-                  f"finished after {total:.1f} s (exit {code}); peak RSS {rss:.0f} MiB")
+            loaded, first, total, rss, code = train_once(data, base / "cache", base / f"run-{name[:5]}",
+                                                         args.steps)
+            print(f"train.py, {args.steps} steps, {name}: data loaded after {_seconds(loaded)}, first training "
+                  f"step logged after {_seconds(first)}, finished after {total:.1f} s (exit {code}); "
+                  f"peak RSS {rss:.0f} MiB", flush=True)
             if code != 0:
                 return 1
         entry = next((base / "cache").glob("folder-*"))

@@ -153,7 +153,7 @@ def test_summary_command_on_a_folder(tmp_path, capsys):
 
 def test_train_evaluate_and_generate_on_a_100style_folder(tmp_path):
     from jaxstyle import inference, transfer
-    from jaxstyle.evaluation import runner
+    from jaxstyle.evaluation import report, runner
     from jaxstyle.training import train
     from jaxstyle.evaluation.config import eval_config
     from tiny import tiny_config
@@ -183,3 +183,10 @@ def test_train_evaluate_and_generate_on_a_100style_folder(tmp_path):
     assert np.asarray(results["confusion"]["sra"]).shape == (4, 4)
     assert 0.0 <= results["transfer"]["model"]["sra"]["mean"] <= 1.0
     assert (workdir / "report.md").is_file()
+    # What eval.py then does: the metrics.json just written is reused, and its tables print.
+    again = runner.load_or_evaluate(workdir, cfg, cache_dir=str(tmp_path / "cache"),
+                                    evaluators_dir=str(tmp_path / "nowhere"))
+    assert again["transfer"]["model"]["sra"] == results["transfer"]["model"]["sra"]
+    assert not (tmp_path / "nowhere").exists()  # reused: no evaluator was trained
+    text = report.tables(again)
+    assert "Table 1 - action-conditioned stylized generation" in text and "Table 2 - style transfer" in text
