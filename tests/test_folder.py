@@ -186,7 +186,7 @@ def test_train_evaluate_and_generate_on_a_100style_folder(tmp_path):
     # What eval.py then does: the metrics.json just written is reused, and its tables print.
     again = runner.load_or_evaluate(workdir, cfg, cache_dir=str(tmp_path / "cache"),
                                     evaluators_dir=str(tmp_path / "nowhere"))
-    assert again["transfer"]["model"]["sra"] == results["transfer"]["model"]["sra"]
+    assert again["transfer"]["model"]["sra"]["mean"] == results["transfer"]["model"]["sra"]["mean"]
     assert not (tmp_path / "nowhere").exists()  # reused: no evaluator was trained
     text = report.tables(again)
     assert "Table 1 - action-conditioned stylized generation" in text and "Table 2 - style transfer" in text
