@@ -1,0 +1,117 @@
+"""The PyTorch twin of bench/torch_twin.py computes what our networks compute, on the same weights and batch.
+
+So bench/bench_twin.py compares two frameworks on one computation. Skipped
+when torch (the optional `bench` extra) is absent.
+"""
+
+import importlib.util
+import pathlib
+
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch", reason="torch is absent: the twin needs the optional extra (pip install -e .[bench])")
+
+import jax  # noqa: E402
+from flax import nnx  # noqa: E402
+
+from jaxstyle.models import ModelConfig  # noqa: E402
+from jaxstyle.training import state  # noqa: E402
+from jaxstyle.training.losses_config import LossConfig  # noqa: E402
+from jaxstyle.training.steps import LOSSES  # noqa: E402
+
+REPO = pathlib.Path(__file__).resolve().parents[1]
+_spec = importlib.util.spec_from_file_location("torch_twin", REPO / "bench" / "torch_twin.py")
+twin = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(twin)
+
+PAPER = (ModelConfig(frames=8, dim=16, depth=1, heads=2, latent_dim=8), LossConfig())
+# Every model option the twin mirrors and every optional loss term on.
+VARIANT = (ModelConfig(frames=8, dim=16, depth=1, heads=2, latent_dim=8, content_residual=True,
+                       injection="residual", output_residual=True, layer_norm=False),
+           LossConfig(content_pre=1.0, style_swap=1.0, pair=1.0, style_cycle=1.0, file_units=1.0,
+                      scale=tuple(np.linspace(0.5, 1.5, 63))))
+
+
+def _batch(b=8, t=8, seed=0):
+    rng = np.random.default_rng(seed)
+    return {"motion": rng.normal(size=(b, t, 21, 3)).astype(np.float32),
+            "mask": np.arange(t)[None] < np.array([8, 5, 8, 3, 8, 8, 6, 8])[:b, None],
+            "style": np.array([0, 0, 1, 1, 2, 2, 0, 1], np.int32)[:b],
+            "action": np.array([0, 1, 0, 1, 2, 0, 2, 1], np.int32)[:b],
+            "target": rng.normal(size=(b, t, 21, 3)).astype(np.float32),
+            "target_valid": np.arange(b) % 3 != 0}
+
+
+def _close(ours, theirs, what):
+    np.testing.assert_allclose(np.asarray(theirs.detach()), np.asarray(ours), atol=1e-4, rtol=1e-4, err_msg=what)
+
+
+def _ours(branch, graphdef, params, batch, key, loss_cfg):
+    """Loss, terms and gradients, and the networks' outputs, in one jitted call (one compilation)."""
+    def outputs(p):
+        model, x, m = state.merge(graphdef, p), batch["motion"], batch["mask"]
+        if branch == "generator":
+            return model(x, m, batch["action"], key)
+        sf, cf = model.style_features(x, m), model.content_features(x, m)
+        return sf, cf, model.inject(cf, model.style_code(sf, m), m)
+
+    def run(p):
+        loss = jax.value_and_grad(lambda q: LOSSES[branch](graphdef, q, batch, key, loss_cfg), has_aux=True)(p)
+        return loss, outputs(p)
+
+    return jax.jit(run)(params)
+
+
+def _theirs(branch, net, batch, key, loss_cfg, latent_dim):
+    tb = twin.to_torch(batch)
+    x, m = tb["motion"], tb["mask"]
+    if branch == "generator":
+        tb["noise"] = torch.from_numpy(np.array(jax.random.normal(key, (x.shape[0], latent_dim))))
+        outs = net(x, m, tb["action"], tb["noise"])
+    else:
+        sf, cf = net.style_extractor(x, m), net.content_features(x, m)
+        outs = (sf, cf, net.style_injector(cf, twin.pool_time(sf, m), m))
+    total, terms = twin.LOSSES[branch](net, tb, loss_cfg)
+    total.backward()
+    return (total, terms), outs
+
+
+OUTPUTS = {"stylizer": ("style features", "content features", "stylized motion"),
+           "generator": ("reconstruction", "posterior mean", "posterior log-variance")}
+
+
+@pytest.mark.parametrize("branch", ["stylizer", "generator"])
+@pytest.mark.parametrize("setting", [PAPER, VARIANT], ids=["paper", "variant"])
+def test_twin_outputs_loss_terms_and_gradients_equal_ours(branch, setting):
+    model_cfg, loss_cfg = setting
+    batch, key = _batch(), jax.random.key(3)
+    graphdef, params = state.create(branch, model_cfg, 0)
+    net = twin.twin_of(branch, model_cfg, params)
+    ((total, terms), grads), outs = _ours(branch, graphdef, params, batch, key, loss_cfg)
+    (t_total, t_terms), t_outs = _theirs(branch, net, batch, key, loss_cfg, model_cfg.latent_dim)
+    for what, a, b in zip(OUTPUTS[branch], outs, t_outs):
+        _close(a, b, what)
+    assert set(t_terms) == set(terms)
+    if branch == "stylizer" and setting is VARIANT:
+        assert {"content_pre", "style_swap", "pair", "style_cycle"} <= set(terms)
+    for name, value in terms.items():
+        _close(value, t_terms[name], f"loss term {name}")
+    _close(total, t_total, "total loss")
+    # The backward pass is the same computation too: every gradient, by parameter, to 1e-3 of its largest entry
+    # (float32 sums in another order).
+    flat = {jax.tree_util.keystr(path, simple=True, separator="."): np.asarray(g)
+            for path, g in jax.tree_util.tree_leaves_with_path(nnx.to_pure_dict(grads))}
+    assert len(flat) == len(list(net.parameters()))
+    for name, p in net.named_parameters():
+        source, transpose = twin.flax_path(net, name)
+        ours = flat[source].T if transpose else flat[source]
+        scale = max(float(np.abs(ours).max()), 1e-3)
+        np.testing.assert_allclose(p.grad.numpy(), ours, atol=1e-3 * scale, rtol=0, err_msg=f"gradient of {source}")
+
+
+def test_weights_of_another_shape_are_refused_by_name():
+    graphdef, params = state.create("stylizer", PAPER[0], 0)
+    wider = ModelConfig(frames=8, dim=32, depth=1, heads=2, latent_dim=8)
+    with pytest.raises(ValueError, match=r"parameter style_extractor\.embed\.\w+: Flax shape \(.*16\), twin shape \(.*32\)"):
+        twin.twin_of("stylizer", wider, params)
