@@ -214,6 +214,7 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--quick", action="store_true", help="the paper's sizes only")
+    parser.add_argument("--sizes", help="BATCHxFRAMES,... instead (e.g. 80x64)")
     parser.add_argument("--compile", action="store_true", help="add a torch.compile row")
     parser.add_argument("--bf16", action="store_true", help="add a bfloat16 row on each side")
     parser.add_argument("--branches", default="stylizer,generator")
@@ -232,6 +233,8 @@ def main():
         measure_blocks(*PAPER, args.repeats)
         return
     sizes = [PAPER] + ([] if args.quick else [LARGE])
+    if args.sizes:
+        sizes = [tuple(int(v) for v in size.split("x")) for size in args.sizes.split(",")]
     result = {}
     for branch in args.branches.split(","):
         for batch, frames in sizes:
