@@ -82,7 +82,7 @@ def jax_side(branch: str, model_cfg, loss_cfg, train_cfg, data: dict, dtype):
     def run(i: int) -> float:
         t = time.perf_counter()
         carry["params"], carry["opt_state"], terms = compiled(carry["params"], carry["opt_state"], data,
-                                                              jax.random.fold_in(key, i))
+                                                              jax.random.fold_in(key, i + 1))  # warm-ups pass i = -1
         jax.block_until_ready(terms)
         return time.perf_counter() - t
 
