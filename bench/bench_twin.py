@@ -67,7 +67,7 @@ def cpu_peak() -> tuple[float, str]:
 
 
 def jax_side(branch: str, model_cfg, loss_cfg, train_cfg, data: dict, dtype):
-    """(run(i) -> seconds, FLOPs, compile s) of our jitted step; params created from seed 0."""
+    """(run(i) -> seconds, XLA cost analysis, compile s) of our jitted step; params created from seed 0."""
     graphdef, params = state.create(branch, model_cfg, 0)
     tx = make_optimizer(train_cfg.learning_rate, train_cfg.grad_clip)
     step = make_train_step(branch, graphdef, tx, loss_cfg, compute_dtype=dtype)
@@ -76,7 +76,7 @@ def jax_side(branch: str, model_cfg, loss_cfg, train_cfg, data: dict, dtype):
     t0 = time.perf_counter()
     compiled = step.lower(params, opt_state, data, key).compile()
     compile_s = time.perf_counter() - t0
-    flops = float(_cost(compiled).get("flops", float("nan")))
+    cost = _cost(compiled)
     carry = {"params": params, "opt_state": opt_state}
 
     def run(i: int) -> float:
@@ -86,7 +86,7 @@ def jax_side(branch: str, model_cfg, loss_cfg, train_cfg, data: dict, dtype):
         jax.block_until_ready(terms)
         return time.perf_counter() - t
 
-    return run, flops, compile_s
+    return run, cost, compile_s
 
 
 def torch_side(branch: str, model_cfg, loss_cfg, train_cfg, data: dict, autocast, compile_loss: bool):
@@ -191,7 +191,8 @@ def measure(branch: str, batch: int, frames: int, args, peak: float) -> dict:
     for label, jax_dtype, torch_dtype, compile_loss in rows:
         if label.split(",")[0] not in jax_runs:
             jax_runs[label.split(",")[0]] = jax_side(branch, model_cfg, loss_cfg, config.train, data, jax_dtype)
-        run_jax, flops, compile_s = jax_runs[label.split(",")[0]]
+        run_jax, cost, compile_s = jax_runs[label.split(",")[0]]
+        flops, moved = float(cost.get("flops", float("nan"))), float(cost.get("bytes accessed", float("nan")))
         try:
             run_torch, first_s = torch_side(branch, model_cfg, loss_cfg, config.train, data, torch_dtype,
                                             compile_loss)
@@ -205,7 +206,8 @@ def measure(branch: str, batch: int, frames: int, args, peak: float) -> dict:
         share = flops / median["jax"] / peak
         print(f"{branch:9s} {batch:5d} {frames:6d}  {label:24s} {rate['jax']:9.1f} {rate['torch']:9.1f} "
               f"{rate['jax'] / rate['torch']:7.2f}  {flops / 1e9:8.2f} {flops / median['jax'] / 1e9:8.1f} "
-              f"{100 * share:6.1f}%  compile {compile_s:.1f} s / torch first step {first_s:.1f} s", flush=True)
+              f"{100 * share:6.1f}%  {flops / moved:5.1f} FLOP/B  compile {compile_s:.1f} s / torch first step "
+              f"{first_s:.1f} s", flush=True)
         out[label] = rate
     return out
 
@@ -228,7 +230,7 @@ def main():
           f"torch {torch.__version__}, {torch.get_num_threads()} threads")
     print(f"float32 peak: {how}")
     print(f"{'branch':9s} {'batch':>5s} {'frames':>6s}  {'row':24s} {'jax s/s':>9s} {'torch s/s':>9s} "
-          f"{'jax/tor':>7s}  {'GFLOP':>8s} {'GFLOP/s':>8s} {'%peak':>7s}")
+          f"{'jax/tor':>7s}  {'GFLOP':>8s} {'GFLOP/s':>8s} {'%peak':>7s}  (FLOPs per byte XLA moves)")
     if args.blocks:
         measure_blocks(*PAPER, args.repeats)
         return
