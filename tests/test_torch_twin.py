@@ -10,7 +10,8 @@ import pathlib
 import numpy as np
 import pytest
 
-torch = pytest.importorskip("torch", reason="torch is absent: the twin needs the optional extra (pip install -e .[bench])")
+torch = pytest.importorskip("torch",
+                            reason="torch is absent: the twin needs the optional extra (pip install -e .[bench])")
 
 import jax  # noqa: E402
 from flax import nnx  # noqa: E402
@@ -107,7 +108,8 @@ def test_twin_outputs_loss_terms_and_gradients_equal_ours(branch, setting):
         source, transpose = twin.flax_path(net, name)
         ours = flat[source].T if transpose else flat[source]
         scale = max(float(np.abs(ours).max()), 1e-3)
-        np.testing.assert_allclose(p.grad.numpy(), ours, atol=1e-3 * scale, rtol=0, err_msg=f"gradient of {source}")
+        np.testing.assert_allclose(p.grad.numpy(), ours, atol=1e-3 * scale, rtol=0,
+                                   err_msg=f"gradient of {source}")
 
 
 def test_weights_of_another_shape_are_refused_by_name():
