@@ -115,5 +115,6 @@ def test_twin_outputs_loss_terms_and_gradients_equal_ours(branch, setting):
 def test_weights_of_another_shape_are_refused_by_name():
     graphdef, params = state.create("stylizer", PAPER[0], 0)
     wider = ModelConfig(frames=8, dim=32, depth=1, heads=2, latent_dim=8)
-    with pytest.raises(ValueError, match=r"parameter style_extractor\.embed\.\w+: Flax shape \(.*16\), twin shape \(.*32\)"):
+    refusal = r"parameter style_extractor\.embed\.\w+: Flax shape \(.*16\), twin shape \(.*32\)"
+    with pytest.raises(ValueError, match=refusal):
         twin.twin_of("stylizer", wider, params)
