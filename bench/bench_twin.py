@@ -46,8 +46,8 @@ THREADS = 2
 PAPER, LARGE = (20, 32), (80, 64)
 
 
-def cpu_peak() -> tuple[float, str]:
-    """(float32 peak FLOP/s, how it was reckoned) from lscpu: cores x clock x FMA units x lanes x 2."""
+def cpu_peak() -> tuple[float, int, str]:
+    """(float32 peak FLOP/s, cores, how it was reckoned) from lscpu: cores x clock x FMA units x lanes x 2."""
     text = subprocess.run(["lscpu"], capture_output=True, text=True).stdout
     field = lambda name: re.search(rf"^{name}:\s*(.+)$", text, re.M)  # noqa: E731
     cores = int(field(r"Core\(s\) per socket").group(1)) * int(field(r"Socket\(s\)").group(1))
@@ -63,7 +63,7 @@ def cpu_peak() -> tuple[float, str]:
     how = (f"{cores} cores x {mhz:.0f} MHz ({source}) x 2 FMA units x {lanes} fp32 lanes "
            f"({'AVX-512' if lanes == 16 else 'AVX2' if lanes == 8 else 'SSE'}) x 2 flops = {peak / 1e9:.1f} GFLOP/s "
            "(assumed: 2 FMA units per core, no turbo)")
-    return peak, how
+    return peak, cores, how
 
 
 def jax_side(branch: str, model_cfg, loss_cfg, train_cfg, data: dict, dtype):
@@ -80,12 +80,14 @@ def jax_side(branch: str, model_cfg, loss_cfg, train_cfg, data: dict, dtype):
     carry = {"params": params, "opt_state": opt_state}
 
     def run(i: int) -> float:
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         carry["params"], carry["opt_state"], terms = compiled(carry["params"], carry["opt_state"], data,
                                                               jax.random.fold_in(key, i + 1))  # warm-ups pass i = -1
         jax.block_until_ready(terms)
+        run.cpu.append(time.process_time() - c)  # CPU seconds of all the process's threads
         return time.perf_counter() - t
 
+    run.cpu = []
     return run, cost, compile_s
 
 
@@ -176,7 +178,7 @@ def interleaved(runs: dict, repeats: int) -> dict:
     return {name: statistics.median(t) for name, t in times.items()}
 
 
-def measure(branch: str, batch: int, frames: int, args, peak: float) -> dict:
+def measure(branch: str, batch: int, frames: int, args, peak: float, cores: int) -> dict:
     """samples/s of every row of one branch and size; prints them."""
     config = base_config()
     config.data.window = frames
@@ -204,9 +206,11 @@ def measure(branch: str, batch: int, frames: int, args, peak: float) -> dict:
         median = interleaved({"jax": run_jax, "torch": run_torch}, args.repeats)
         rate = {side: batch / s for side, s in median.items()}
         share = flops / median["jax"] / peak
+        # Per CPU second the step got (load-independent, unlike the wall clock): share of one core's peak.
+        cpu_share = flops / statistics.median(run_jax.cpu[-args.repeats:]) / (peak / cores)
         print(f"{branch:9s} {batch:5d} {frames:6d}  {label:24s} {rate['jax']:9.1f} {rate['torch']:9.1f} "
               f"{rate['jax'] / rate['torch']:7.2f}  {flops / 1e9:8.2f} {flops / median['jax'] / 1e9:8.1f} "
-              f"{100 * share:6.1f}%  {flops / moved:5.1f} FLOP/B  compile {compile_s:.1f} s / torch first step "
+              f"{100 * share:6.1f}%  {flops / moved:5.1f} FLOP/B  {100 * cpu_share:.1f}% per CPU-s  compile {compile_s:.1f} s / torch first step "
               f"{first_s:.1f} s", flush=True)
         out[label] = rate
     return out
@@ -225,7 +229,7 @@ def main():
     parser.add_argument("--json", type=pathlib.Path, help="write the paper-size float32 samples/s here")
     args = parser.parse_args()
     torch.set_num_threads(THREADS)
-    peak, how = cpu_peak()
+    peak, cores, how = cpu_peak()
     print(f"jax {jax.__version__} on {jax.devices()[0].device_kind} x {jax.device_count()}; "
           f"torch {torch.__version__}, {torch.get_num_threads()} threads")
     print(f"float32 peak: {how}")
@@ -240,7 +244,7 @@ def main():
     result = {}
     for branch in args.branches.split(","):
         for batch, frames in sizes:
-            rows = measure(branch, batch, frames, args, peak)
+            rows = measure(branch, batch, frames, args, peak, cores)
             if (batch, frames) == PAPER and "float32" in rows:
                 result[branch] = rows["float32"]
     if args.json:
