@@ -161,7 +161,11 @@ def to_euler(q: Array, order: str = "zyx") -> Array:
     middle = 2.0 * xp.arctan2(xp.hypot(c, d), xp.hypot(a, b))
     half_sum = xp.arctan2(b, a)
     half_diff = xp.arctan2(d, c)
-    eps = 1e-6
+    # Gimbal lock: the middle angle is so close to 0 (or pi) that only the sum (or difference) of
+    # the outer angles is defined; then the last angle is set to zero. Below the threshold the
+    # general formula and the locked one differ by up to about threshold * pi / 2 in the rotation,
+    # so the threshold follows the precision: 1e-6 would cost float64 round trips 1e-7.
+    eps = 1e-12 if middle.dtype == np.float64 else 1e-6
     locked_low = xp.abs(middle) < eps
     locked_high = xp.abs(middle - np.pi) < eps
     first = xp.where(locked_low, 2.0 * half_sum,

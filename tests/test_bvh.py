@@ -370,7 +370,7 @@ def _motions(draw):
         values=rng.uniform(-180, 180, (frames, sum(len(c) for c in channels))))
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=40, deadline=None, derandomize=True)
 @given(_motions())
 def test_property_write_read_round_trip_and_fk(m):
     back = bvh.parse(bvh.to_text(m), "random.bvh")

@@ -166,7 +166,7 @@ def _skeletons(draw):
     return tuple(parents), orders
 
 
-@settings(max_examples=30, deadline=None)
+@settings(max_examples=30, deadline=None, derandomize=True)
 @given(_skeletons(), st.integers(1, 4), st.integers(0, 2 ** 31 - 1))
 def test_property_fk_matches_reference_and_keeps_bone_lengths(skel, frames, seed):
     parents, orders = skel

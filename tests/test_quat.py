@@ -51,6 +51,18 @@ def test_to_euler_at_gimbal_lock_still_round_trips(order, middle):
     _same_rotation(quat.from_euler(quat.to_euler(q, order), order), q, 1e-7)
 
 
+@pytest.mark.parametrize("order", quat.EULER_ORDERS)
+@pytest.mark.parametrize("offset", [1e-6, 3e-7, 1e-9])
+def test_to_euler_just_off_gimbal_lock_round_trips_in_float64(order, offset):
+    # A middle angle just off the lock used to be treated as locked (threshold 1e-6), which loses
+    # about offset * |last angle| / 2 of the rotation: 1.2e-7 for (0.25, 1e-6, 1e-6) in 'xyx'.
+    rng = np.random.default_rng(11)
+    e = rng.uniform(-np.pi, np.pi, (50, 3))
+    e[:, 1] = offset if order[0] == order[2] else np.pi / 2 - offset
+    q = quat.from_euler(e, order)
+    _same_rotation(quat.from_euler(quat.to_euler(q, order), order), q, 1e-12)
+
+
 def test_unknown_euler_order_is_rejected():
     with pytest.raises(ValueError, match="unknown Euler order 'xxy'"):
         quat.from_euler(np.zeros(3), "xxy")
@@ -166,7 +178,7 @@ from hypothesis import given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 from hypothesis.extra import numpy as hnp  # noqa: E402
 
-PROPERTY = settings(max_examples=40, deadline=None)
+PROPERTY = settings(max_examples=40, deadline=None, derandomize=True)
 _angles = hnp.arrays(np.float64, (5, 3), elements=st.floats(-np.pi, np.pi))
 _raw_quats = hnp.arrays(np.float64, (5, 4), elements=st.floats(-1.0, 1.0)).filter(
     lambda q: (np.linalg.norm(q, axis=-1) > 1e-2).all())
