@@ -10,7 +10,7 @@ from jaxstyle.data.sampler import BalancedSampler
 
 
 def _labels():
-    # 8 styles x 5 actions, 3 windows per cell, one action (5) without data.
+    # 8 styles x 5 actions, 3 windows per cell.
     style = np.repeat(np.arange(8), 15)
     action = np.tile(np.repeat(np.arange(5), 3), 8)
     return np.arange(len(style)), style, action
@@ -37,7 +37,7 @@ def test_batches_are_a_function_of_seed_and_step():
     assert not np.array_equal(a.batch(7), BalancedSampler(idx, style, action, 20, seed=4).batch(7))
 
 
-def test_styles_are_balanced_and_missing_actions_never_drawn():
+def test_styles_are_balanced_and_every_action_with_data_is_drawn():
     idx, style, action = _labels()
     sampler = BalancedSampler(idx, style, action, 20, seed=0)
     counts = collections.Counter(style[np.concatenate([sampler.batch(s) for s in range(400)])])
@@ -45,6 +45,20 @@ def test_styles_are_balanced_and_missing_actions_never_drawn():
     assert max(counts.values()) / min(counts.values()) < 1.3
     drawn = set(action[np.concatenate([sampler.batch(s) for s in range(50)])])
     assert drawn == set(range(5))
+
+
+def test_windows_outside_the_indices_and_actions_in_one_style_are_never_drawn():
+    idx, style, action = _labels()
+    # Action 5 has windows, but outside the training indices (as validation windows would be);
+    # action 6 has training windows in one style only, so no 2 x 2 square can hold it.
+    style = np.concatenate([style, np.repeat(np.arange(8), 3), [2, 2, 2]])
+    action = np.concatenate([action, np.full(24, 5), [6, 6, 6]])
+    train = np.concatenate([idx, np.arange(len(style) - 3, len(style))])
+    drawn = np.concatenate([BalancedSampler(train, style, action, 20, seed=0).batch(s) for s in range(200)])
+    assert set(action[drawn]) == set(range(5))
+    assert set(drawn) <= set(train.tolist())
+    everything = BalancedSampler(np.arange(len(style)), style, action, 20, seed=0)
+    assert 5 in set(action[np.concatenate([everything.batch(s) for s in range(200)])])  # drawn when given
 
 
 def test_sampler_errors():
