@@ -228,6 +228,9 @@ def load_run(workdir: str | pathlib.Path, step: int | None = None) -> Run:
         target[branch] = {"params": abstract, "opt_state": jax.eval_shape(tx.init, abstract)}
     ckpt = Checkpoints(workdir, read_only=True)
     try:
+        if step is not None and step not in ckpt.all_steps():
+            raise RunError(f"{workdir}: has no checkpoint of step {step}; its steps are "
+                           + (", ".join(map(str, ckpt.all_steps())) or "none"))
         step = ckpt.latest_step() if step is None else step
         if step is None:
             raise RunError(f"{workdir}: holds no finished checkpoint")

@@ -91,8 +91,8 @@ def choose_map(names: list[str], user_map: dict[str, str] | None = None,
     raise MappingError(
         f"{source}: the skeleton cannot be mapped onto the 21-joint model skeleton; it lacks "
         + "; ".join(missing)
-        + f". The file's joints are: {', '.join(names)}. Pass a JSON joint map "
-        "(--joint-map FILE) from model joint names to these names.")
+        + f". The file's joints are: {', '.join(names)}. Pass a JSON joint map from model joint names to "
+        "these names (--content-map / --style-map for stylize and generate, data.joint_map for training).")
 
 
 def _best_builtin(names: list[str]) -> dict[str, str]:

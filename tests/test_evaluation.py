@@ -2,6 +2,7 @@
 
 import json
 import pathlib
+import re
 import shutil
 import subprocess
 import sys
@@ -13,7 +14,7 @@ import scipy.stats
 
 from conftest import REPO
 from jaxstyle.evaluation import config as eval_config_lib
-from jaxstyle.evaluation import evaluators, graph, metrics, protocol, runner, statistics
+from jaxstyle.evaluation import evaluators, graph, metrics, protocol, report, runner, statistics
 from jaxstyle import inference, skeleton
 from jaxstyle.training.loop import train
 from jaxstyle.training.run_files import RunError
@@ -44,6 +45,31 @@ def test_fid_matches_a_plain_computation_and_is_zero_for_identical_sets():
     assert metrics.fid(a, a + shift) == pytest.approx(np.sum(shift ** 2), rel=1e-6)
 
 
+@pytest.mark.parametrize("samples, sign", [(50, "<"), (64, "=")])
+def test_fid_with_no_more_samples_than_dimensions_is_unavailable(samples, sign):
+    rng = np.random.default_rng(0)
+    a, b = rng.normal(size=(samples, 64)), rng.normal(size=(300, 64))
+    for x, y in ((a, b), (b, a)):
+        got = metrics.fid(x, y)
+        assert isinstance(got, metrics.Unavailable)
+        assert got.reason == f"{samples} samples {sign} 64 dims"
+    assert isinstance(metrics.fid(rng.normal(size=(65, 64)), b), float)
+
+
+def test_fid_refuses_an_imaginary_square_root_above_the_tolerance(monkeypatch):
+    rng = np.random.default_rng(1)
+    a, b = rng.normal(size=(100, 4)), rng.normal(size=(100, 4))
+    real = metrics.fid(a, b)
+    true_sqrtm = scipy.linalg.sqrtm
+    monkeypatch.setattr(metrics.scipy.linalg, "sqrtm", lambda m: true_sqrtm(m) + 1e-3j)
+    with pytest.raises(metrics.FrechetError, match="imaginary part 0.001"):
+        metrics.fid(a, b)
+    failed = metrics.frechet_or_unavailable(a, b)
+    assert isinstance(failed, metrics.Unavailable) and failed.reason.startswith("failed: ")
+    monkeypatch.setattr(metrics.scipy.linalg, "sqrtm", lambda m: true_sqrtm(m) + 1e-12j)  # rounding
+    assert metrics.fid(a, b) == pytest.approx(real, rel=1e-9)
+
+
 def test_fid_needs_two_samples():
     with pytest.raises(ValueError, match="two samples"):
         metrics.fid(np.zeros((1, 3)), np.zeros((5, 3)))
@@ -66,11 +92,26 @@ def test_diversity_is_the_mean_distance_of_the_drawn_pairs():
     assert got == pytest.approx(np.mean([np.linalg.norm(features[a] - features[b]) for a, b in zip(i, j)]))
 
 
-def test_multimodality_averages_within_class_distances_over_classes():
-    # class 0: two points 2 apart; class 1: two points 6 apart; class 2 has one sample and is skipped
-    features = np.array([[0.0, 0], [2, 0], [10, 0], [10, 6], [50, 50]])
-    labels = np.array([0, 0, 1, 1, 2])
-    assert metrics.multimodality(features, labels, np.random.default_rng(0), pairs=20) == pytest.approx(4.0)
+def test_multimodality_draws_both_members_of_a_pair_independently_as_action2motion():
+    # class 0: two points 2 apart (a pair is one point twice half the time: expected distance 1);
+    # class 1: 0, 3, 6 on a line (expected |i - j| over independent uniform draws: 24 / 9);
+    # class 2: one sample, every pair is that sample twice (distance 0, counted as in Action2Motion).
+    features = np.array([[0.0, 0], [2, 0], [10, 0], [10, 3], [10, 6], [50, 50]])
+    labels = np.array([0, 0, 1, 1, 1, 2])
+    got = metrics.multimodality(features, labels, np.random.default_rng(0), pairs=20000)
+    assert got == pytest.approx((1.0 + 24 / 9 + 0.0) / 3, abs=0.02)
+
+
+def test_multimodality_per_class_is_the_mean_of_its_drawn_pairs():
+    rng = np.random.default_rng(5)
+    features, labels = rng.normal(size=(40, 3)), rng.integers(0, 4, 40)
+    got = metrics.multimodality(features, labels, np.random.default_rng(9), pairs=7)
+    draw, want = np.random.default_rng(9), []
+    for c in range(4):
+        idx = np.flatnonzero(labels == c)
+        i, j = draw.choice(idx, 7), draw.choice(idx, 7)
+        want.append(np.mean([np.linalg.norm(features[x] - features[y]) for x, y in zip(i, j)]))
+    assert got == pytest.approx(np.mean(want))
 
 
 # -- statistics ----------------------------------------------------------------------
@@ -82,6 +123,33 @@ def test_summary_is_mean_and_1_96_sigma_over_root_n():
     assert s["mean"] == pytest.approx(values.mean())
     assert s["ci95"] == pytest.approx(1.96 * values.std() / np.sqrt(20))
     assert s["n"] == 20
+
+
+def test_summary_counts_failed_replications_and_keeps_their_reasons():
+    s = statistics.summarize([1.0, 3.0, metrics.Unavailable("failed: x"), float("nan"), None])
+    assert s["n"] == 2 and s["mean"] == 2.0 and s["replications"] == 5 and s["failed"] == 3
+    assert s["failures"] == {"failed: x": 1, "non-finite value (nan)": 1, "no value": 1}
+    assert "unavailable" not in s
+    none = statistics.summarize([metrics.Unavailable("50 samples < 64 dims")] * 20)
+    assert none["n"] == 0 and none["failed"] == 20 and np.isnan(none["mean"])
+    assert none["unavailable"] == "50 samples < 64 dims"
+    assert report.cell(none, False) == "n/a (50 samples < 64 dims)"
+    assert report.cell(s, True) == f"200.00 ± {196 / np.sqrt(2):.2f} (3 of 5 replications failed)"
+    assert statistics.finite_values({"values": [1.0, None, 2.0]}) == [1.0, 2.0]
+
+
+def test_comparison_with_unavailable_entries_says_why():
+    good = {**statistics.summarize([1.0, 2.0, 3.0]), "values": [1.0, 2.0, 3.0]}
+    gone = {**statistics.summarize([metrics.Unavailable("50 samples < 64 dims")] * 3), "values": [None] * 3}
+    base = {"transfer": {"model": {"cra": good, "sra": good, "fmd": gone}, "real": {"cra": good, "sra": good}}}
+    other = {"transfer": {"model": {"cra": good, "sra": gone, "fmd": good}}}
+    text = report.comparison_tables("a", base, [("b", other)])
+    fmd = next(line for line in text.splitlines() if line.startswith("FMD"))
+    assert "n/a (50 samples < 64 dims)" in fmd and "t-test needs 2+ values on each side; 0 and 3" in fmd
+    sra = next(line for line in text.splitlines() if line.startswith("SRA"))
+    assert "0 and" not in sra and "3 and 0" in sra
+    cra = next(line for line in text.splitlines() if line.startswith("CRA"))
+    assert " 0.000 " in cra and "1.0" in cra  # identical samples: t = 0, p = 1
 
 
 @pytest.mark.parametrize("seed", range(4))
@@ -148,32 +216,122 @@ def evaluated(tiny_run, tmp_path_factory):
     return results, folder
 
 
+def _fmd_reason(results):
+    contents = min(16, results["val_windows"])  # the distinct contents of a replication
+    dims = max(4, round(256 * 0.125))           # the ST-GCN's pooled features at width 0.125
+    return f"{contents} samples {'<' if contents < dims else '='} {dims} dims", contents < dims
+
+
 def test_evaluate_writes_metrics_and_report(evaluated, tiny_run):
     results, folder = evaluated
-    workdir, _ = tiny_run
+    workdir, cache = tiny_run
     saved = json.loads((workdir / "metrics.json").read_text())
     for row in ("real", "model"):
-        for metric in ("fid", "accuracy", "diversity", "multimodality"):
+        for metric in ("accuracy", "diversity", "multimodality"):
             entry = saved["generation"][row][metric]
             assert len(entry["values"]) == 2 and np.isfinite(entry["mean"]), (row, metric)
+            assert entry["mean"] == pytest.approx(np.mean(entry["values"])) and entry["failed"] == 0
+    transfer = saved["transfer"]
     for metric in ("cra", "sra"):
-        assert 0.0 <= saved["transfer"]["model"][metric]["mean"] <= 1.0
+        entry = transfer["model"][metric]
+        assert entry["mean"] == pytest.approx(np.mean(entry["values"]))
+        # accuracies of 8 x 16 transfers: whole multiples of 1/128
+        np.testing.assert_allclose(np.asarray(entry["values"]) * 128, np.round(np.asarray(entry["values"]) * 128),
+                                   atol=1e-9)
+    # doing nothing keeps every content's action: the same CRA as the real contents themselves
+    assert transfer["no_transfer"]["cra"]["values"] == transfer["real"]["cra"]["values"]
     assert saved["ground_truth"] is not None  # synthetic data has ground-truth renderings
-    report = (workdir / "report.md").read_text()
-    assert "FID" in report and "SRA" in report
+    report_text = (workdir / "report.md").read_text()
+    assert "FID" in report_text and "SRA" in report_text and "ST-GCN width 0.125" in report_text
+    run = inference.load_run(workdir)
+    ds = inference.load_dataset(run, str(cache))
     for name in ("gru_action", "stgcn_action", "stgcn_style"):
         assert (folder / name / "meta.json").is_file()
-        assert 0.0 <= results["evaluators"][name]["val_accuracy"] <= 1.0
+        loaded = evaluators.load(name, folder, _tiny_eval_config())
+        assert results["evaluators"][name]["val_accuracy"] == evaluators.accuracy_on(loaded, ds, ds.val_indices)
+
+
+def test_frechet_distances_without_enough_samples_are_unavailable_everywhere(evaluated, tiny_run):
+    results, _ = evaluated
+    workdir, _ = tiny_run
+    saved = json.loads((workdir / "metrics.json").read_text())
+    reason, unavailable = _fmd_reason(saved)
+    assert unavailable, "the tiny run has fewer validation contents than ST-GCN feature dimensions"
+    for row in ("real", "no_transfer", "model"):
+        fmd = saved["transfer"][row]["fmd"]
+        assert fmd["n"] == 0 and fmd["values"] == [None, None] and fmd["failed"] == 2, row
+        assert fmd["unavailable"] == reason and fmd["failures"] == {reason: 2}
+    assert f"n/a ({reason})" in (workdir / "report.md").read_text()
+    assert f"n/a ({reason})" in report.tables(saved)
+    gen = saved["generation"]
+    samples, dims = saved["generation_samples"], 30  # the GRU's 30-d features
+    for row in ("real", "model"):
+        if samples <= dims:
+            assert gen[row]["fid"]["unavailable"] == f"{samples} samples {'<' if samples < dims else '='} {dims} dims"
+        else:
+            assert gen[row]["fid"]["n"] == 2
+
+
+def test_metrics_record_the_evaluator_definition(evaluated, tiny_run):
+    workdir, _ = tiny_run
+    saved = json.loads((workdir / "metrics.json").read_text())
+    assert saved["stgcn_width"] == 0.125
+    for name in ("stgcn_action", "stgcn_style"):
+        assert saved["evaluators"][name]["definition"] == evaluators.definition(name, _tiny_eval_config())
+        assert saved["evaluators"][name]["definition"]["width"] == 0.125
+    assert saved["evaluators"]["gru_action"]["definition"]["hidden"] == 16
+
+
+def test_stgcn_width_is_one_config_value_on_every_backend(monkeypatch):
+    cfg = eval_config_lib.eval_config()
+    assert cfg.stgcn.width == 0.25
+    for backend in ("cpu", "gpu", "tpu"):
+        monkeypatch.setattr(evaluators.jax, "default_backend", lambda: backend)
+        assert evaluators.stgcn_width(cfg) == 0.25
+        assert evaluators.definition("stgcn_style", cfg)["width"] == 0.25
+    cfg.stgcn.width = -1.0
+    with pytest.raises(ValueError, match=r"stgcn.width = -1.0: the ST-GCN width must be a positive"):
+        evaluators.stgcn_width(cfg)
+
+
+def test_evaluators_cached_before_the_fixed_width_keep_their_definition():
+    # An entry written when the width was -1 (resolved to 0.25 on a CPU) records that resolution.
+    cfg = eval_config_lib.eval_config()
+    old_config = json.loads(cfg.to_json_best_effort())
+    old_config["stgcn"]["width"] = -1.0
+    meta = {"network": "stgcn", "stgcn_width": 0.25, "config": old_config}
+    assert evaluators.recorded_definition(meta) == evaluators.definition("stgcn_action", cfg)
+    meta["stgcn_width"] = 1.0  # trained on a GPU then
+    assert evaluators.recorded_definition(meta)["width"] == 1.0
 
 
 def test_real_rows_are_the_floor_of_the_model_rows(evaluated):
     results, _ = evaluated
     gen = results["generation"]
-    # two shuffles of the real data are far closer than a model trained for 4 steps
-    assert gen["real"]["fid"]["mean"] < gen["model"]["fid"]["mean"]
-    assert results["transfer"]["real"]["fmd"]["mean"] == 0.0
+    # two draws of the real data are far closer than a model trained for 4 steps
+    if gen["real"]["fid"]["n"]:
+        assert gen["real"]["fid"]["mean"] < gen["model"]["fid"]["mean"]
+    assert gen["real"]["accuracy"]["mean"] > gen["model"]["accuracy"]["mean"]
     gt = results["ground_truth"]
-    assert gt["transfer_mpjpe"]["mean"] > 0 and gt["no_transfer_mpjpe"]["mean"] > 0
+    assert gt["transfer_mpjpe"]["mean"] > gt["no_transfer_mpjpe"]["mean"] > 0
+
+
+def test_evaluators_of_another_width_are_refused(evaluated, tiny_run, tmp_path):
+    _, folder = evaluated
+    copy = tmp_path / "evaluators"
+    shutil.copytree(folder, copy)
+    meta_path = copy / "stgcn_action" / "meta.json"
+    meta = json.loads(meta_path.read_text())
+    meta["definition"]["width"] = 1.0
+    meta_path.write_text(json.dumps(meta))
+    workdir, cache = tiny_run
+    with pytest.raises(RunError, match=r"stgcn_action: this evaluator was trained with another definition than "
+                                       r"the evaluation config \(stgcn.width: cached 1.0, config 0.125\)"):
+        runner.evaluate(workdir, _tiny_eval_config(), cache_dir=str(cache), evaluators_dir=str(copy),
+                        progress=False, write=False)
+    explicit = _tiny_eval_config()
+    explicit.stgcn.width = 1.0  # another width set explicitly: that evaluator is the one to use
+    evaluators.check_definition(evaluators.load("stgcn_action", copy, explicit), explicit, copy)
 
 
 def test_evaluators_from_another_split_are_refused(evaluated, tiny_run, tmp_path):
@@ -193,6 +351,70 @@ def test_evaluators_from_another_split_are_refused(evaluated, tiny_run, tmp_path
 def _eval_py(*args):
     return subprocess.run([sys.executable, "eval.py", *map(str, args)], capture_output=True, text=True,
                           cwd=REPO, timeout=300)
+
+
+def _tiny_eval_flags(folder, cache):
+    """eval.py's flags for _tiny_eval_config() and the module's evaluators."""
+    return ["--evaluators", folder, "--cache_dir", cache, "--config.replications=2",
+            "--config.transfer_contents=16", "--config.examples=1", "--config.gru.hidden=16",
+            "--config.gru.steps=30", "--config.stgcn.steps=30", "--config.stgcn.width=0.125"]
+
+
+def _comparison_rows(stdout: str) -> dict[tuple[str, str], list[str]]:
+    """{(metric title, other run): cells} of the printed Tables 3-4."""
+    lines = stdout.split("Tables 3-4", 1)[1].split("Table 5 layout", 1)[0].strip().splitlines()[3:]
+    rows = [re.split(r"\s{2,}", line.strip()) for line in lines if line.strip()]
+    return {(r[0], r[1]): r for r in rows}
+
+
+def test_train_py_then_eval_py_compare_reuse_and_fresh(evaluated, tiny_run, tmp_path):
+    _, folder = evaluated
+    base, cache = tiny_run
+    other = tmp_path / "other"
+    proc = subprocess.run([sys.executable, "train.py", "--config", f"tests/tiny.py:{cache}",
+                           "--config.train.num_steps=2", f"--workdir={other}"],
+                          capture_output=True, text=True, cwd=REPO, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert f"done: {other} (step 2)" in proc.stdout
+    saved_base = (base / "metrics.json").read_text()
+    base_time = (base / "metrics.json").stat().st_mtime_ns
+    flags = _tiny_eval_flags(folder, cache)
+    proc = _eval_py("--ckpt", other, "--compare", base, *flags)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    # the base run's metrics.json is current (same step and settings): reused, not recomputed
+    assert (base / "metrics.json").read_text() == saved_base
+    assert (base / "metrics.json").stat().st_mtime_ns == base_time
+    ours, theirs = json.loads((other / "metrics.json").read_text()), json.loads(saved_base)
+    assert ours["step"] == 2 and theirs["step"] == 4
+    rows = _comparison_rows(proc.stdout)
+    checked = 0
+    for section, columns in (("generation", report.GENERATION_COLUMNS), ("transfer", report.TRANSFER_COLUMNS)):
+        for key, title, _ in columns:
+            a, b = ours[section]["model"].get(key), theirs[section]["model"].get(key)
+            if a is None:
+                continue
+            row = rows[(title, str(base))]
+            if None in a["values"] or None in b["values"]:
+                assert row[4].startswith("n/a (a t-test needs 2+ values on each side"), row
+                continue
+            ref = scipy.stats.ttest_ind(a["values"], b["values"], equal_var=False)
+            if not np.isfinite(ref.statistic):  # constant values on both sides: scipy has no t either
+                continue
+            assert float(row[4]) == pytest.approx(ref.statistic, abs=5e-4), (title, row)
+            assert float(row[6]) == pytest.approx(ref.pvalue, rel=1e-9), (title, row)
+            checked += 1
+    assert checked >= 3, rows
+    assert f"n/a ({_fmd_reason(ours)[0]})" in proc.stdout  # the FMD cells of the printed tables
+    # eval.py again: its own metrics.json is current now and is reused; --fresh recomputes it
+    first_time = (other / "metrics.json").stat().st_mtime_ns
+    again = _eval_py("--ckpt", other, *flags)
+    assert again.returncode == 0 and (other / "metrics.json").stat().st_mtime_ns == first_time
+    assert "using its metrics.json" in again.stderr
+    fresh = _eval_py("--ckpt", other, "--fresh", *flags)
+    assert fresh.returncode == 0, fresh.stderr[-3000:]
+    assert (other / "metrics.json").stat().st_mtime_ns != first_time
+    recomputed = json.loads((other / "metrics.json").read_text())
+    assert recomputed["generation"] == ours["generation"] and recomputed["transfer"] == ours["transfer"]
 
 
 def test_eval_py_on_a_folder_without_a_checkpoint(tmp_path):

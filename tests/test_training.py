@@ -1,20 +1,25 @@
 """Training: outputs, bit-identical resume, data parallelism, NaN stop, incompatible checkpoints, the CLI."""
 
 import json
+import math
 import os
 import pathlib
+import signal
 import socket
 import subprocess
 import sys
+import time
 
 import jax
 import numpy as np
 import optax
 import pytest
 
+from jaxstyle import inference
 from jaxstyle.models import ModelConfig
 from jaxstyle.training import TrainingError, sharding, state, train
 from jaxstyle.training.checkpoint import Checkpoints
+from jaxstyle.training.feature_eval import feature_separation
 from jaxstyle.training.losses_config import LossConfig
 from jaxstyle.training.loop import chunk_length
 from jaxstyle.training.steps import make_train_chunk, make_train_step
@@ -39,7 +44,9 @@ def _restore(workdir, step):
 def test_training_writes_its_outputs_and_losses_fall(cache, tmp_path):
     config = tiny_config(cache, **{"train.num_steps": 30, "train.log_every": 10, "train.eval_every": 30,
                                    "train.checkpoint_every": 15})
+    start = time.perf_counter()
     summary = train(config, tmp_path)
+    elapsed = time.perf_counter() - start
     for name in ("config.json", "dataset.json", "train.txt", "val.txt", "skeleton.bvh", "metrics.jsonl",
                  "loss_curves.png", "train_summary.json"):
         assert (tmp_path / name).is_file(), name
@@ -48,10 +55,14 @@ def test_training_writes_its_outputs_and_losses_fall(cache, tmp_path):
     assert [r["step"] for r in train_records] == [10, 20, 30]
     for key in ("stylizer/recon", "generator/recon"):
         assert train_records[-1][key] < train_records[0][key], key
-    assert all(r["steps_per_sec"] > 0 for r in train_records)
+    # each rate covers 10 steps of one interval, and an interval is no longer than the whole call
+    assert all(10 / elapsed <= r["steps_per_sec"] < math.inf for r in train_records), (elapsed, train_records)
     evals = [r for r in records if "eval/style_ncm" in r]
-    assert evals and 0 <= evals[-1]["eval/style_ncm"] <= 1 and 0 <= evals[-1]["eval/action_ncm"] <= 1
-    assert summary["step"] == 30 and "eval/action_ncm" in summary
+    assert [r["step"] for r in evals] == [30]
+    run = inference.load_run(tmp_path)  # the logged separation is that of the step-30 stylizer
+    again = feature_separation(run.graphdefs["stylizer"], run.params["stylizer"], inference.load_dataset(run, str(cache)))
+    assert evals[-1]["eval/style_ncm"] == again["style_ncm"] and evals[-1]["eval/action_ncm"] == again["action_ncm"]
+    assert summary["step"] == 30 and summary["eval/action_ncm"] == again["action_ncm"]
     assert Checkpoints(tmp_path, read_only=True).all_steps() == [15, 30]
     saved = json.loads((tmp_path / "config.json").read_text())
     assert saved["model"]["dim"] == 16 and saved["dataset"] == "synthetic"
@@ -229,3 +240,71 @@ def test_two_process_data_parallel_step_matches_one_process(tmp_path):
     from multihost_worker import one_step
     reference = one_step(sharding.make_mesh(jax.devices()[:2]))
     np.testing.assert_allclose(results[0], reference, rtol=1e-5, atol=1e-6)
+
+
+# -- crash safety: SIGKILL a training process, rerun, end bit-identical ------------------------
+
+
+def _train_process(workdir, cache, env, output=subprocess.DEVNULL):
+    return subprocess.Popen([sys.executable, "train.py", "--config", f"tests/tiny.py:{cache}",
+                             "--config.train.num_steps=8", f"--workdir={workdir}"],
+                            cwd=REPO, env=env, stdout=output, stderr=output, text=True)
+
+
+def _kill_when(proc, ready, timeout=240):
+    """SIGKILLs `proc` as soon as ready() holds (polled every millisecond); False if it ended first."""
+    deadline = time.monotonic() + timeout
+    while proc.poll() is None and time.monotonic() < deadline:
+        if ready():
+            os.kill(proc.pid, signal.SIGKILL)
+            proc.communicate()
+            return True
+        time.sleep(0.001)
+    if proc.poll() is None:
+        proc.kill()
+        pytest.fail("the training process neither finished nor reached the point to kill it")
+    assert proc.returncode == 0
+    return False
+
+
+def _complete_steps(workdir):
+    folder = workdir / "checkpoints"
+    return sorted(int(p.name) for p in folder.iterdir() if p.name.isdigit()) if folder.is_dir() else []
+
+
+def _partial(workdir):
+    """The temporary folders of checkpoints being written (or left half-written)."""
+    folder = workdir / "checkpoints"
+    return {p.name for p in folder.iterdir() if ".orbax-checkpoint-tmp" in p.name} if folder.is_dir() else set()
+
+
+def test_sigkill_after_a_checkpoint_and_during_a_save_resumes_bit_identically(cache, tmp_path):
+    straight, broken = tmp_path / "straight", tmp_path / "broken"
+    train(tiny_config(cache, **{"train.num_steps": 8}), straight)
+    # the three processes share compiled programs through a cache of their own
+    env = {**os.environ, "JAX_COMPILATION_CACHE_DIR": str(tmp_path / "xla"),
+           "JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS": "0"}
+    assert _kill_when(_train_process(broken, cache, env), lambda: bool(_complete_steps(broken)))
+    resumed_from = [max(_complete_steps(broken))]
+    # During a save: killed while orbax still writes a checkpoint (its temporary folder exists).
+    interrupted = False
+    for _ in range(3):  # a save that finished between two polls is tried again on the next one
+        before = _partial(broken)
+        killed = _kill_when(_train_process(broken, cache, env), lambda: bool(_partial(broken) - before))
+        if not killed:
+            break
+        resumed_from.append(max(_complete_steps(broken)))
+        if _partial(broken) - before:  # the kill left a half-written checkpoint behind
+            interrupted = True
+            break
+    assert interrupted, "no kill landed during a checkpoint save"
+    proc = _train_process(broken, cache, env, output=subprocess.PIPE)
+    out, err = proc.communicate(timeout=240)
+    assert proc.returncode == 0, err[-3000:]
+    assert f"resumed from {broken.absolute() / 'checkpoints' / str(resumed_from[-1])} at step {resumed_from[-1]}" in err
+    assert resumed_from[-1] < 8
+    a, b = _restore(straight, 8), _restore(broken, 8)
+    leaves_a, leaves_b = jax.tree.leaves(a), jax.tree.leaves(b)
+    assert len(leaves_a) == len(leaves_b) > 10
+    for x, y in zip(leaves_a, leaves_b):
+        np.testing.assert_array_equal(np.asarray(x), np.asarray(y))

@@ -1,6 +1,7 @@
 """Inverse kinematics, whole-clip style transfer (windows, blending, resampling, scaling) and the CLI."""
 
 import dataclasses
+import json
 import shutil
 import subprocess
 import sys
@@ -290,6 +291,63 @@ def test_stylize_bad_input_is_one_message_and_no_output(case, needle, tiny_run, 
     assert needle in proc.stderr and "Traceback" not in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr
     assert not (tmp_path / "o").exists() or not any((tmp_path / "o").iterdir())
+
+
+def test_step_picks_a_checkpoint_of_the_run(tiny_run, clips, tmp_path, cli):
+    predicted = {}
+    for step in (2, 4, None):
+        out = tmp_path / f"step{step}.bvh"
+        args = ["--step", step] if step is not None else []
+        proc = cli("stylize", "--ckpt", tiny_run, *args, "--content", clips["neutral"], "--style", clips["angry"],
+                   "--out", out, "--ik-steps", 0)
+        assert proc.returncode == 0, proc.stderr
+        assert f"(step {step or 4})" in proc.stdout
+        predicted[step] = np.load(out.with_suffix(".npy"))
+    np.testing.assert_array_equal(predicted[None], predicted[4])  # the latest by default
+    assert np.abs(predicted[2] - predicted[4]).max() > 1e-4
+    proc = cli("generate", "--ckpt", tiny_run, "--step", 3, "--action", "walk", "--out", tmp_path / "g")
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    assert proc.stderr.strip() == f"error: {tiny_run}: has no checkpoint of step 3; its steps are 2, 4"
+    assert not (tmp_path / "g").exists()
+
+
+def _renamed(path, folder):
+    """The clip with joints J0, J1, ... and the joint-map file that maps them back."""
+    motion = bvh.read(path)
+    renamed = folder / f"renamed_{path.name}"
+    bvh.write(renamed, dataclasses.replace(motion, names=[f"J{i}" for i in range(motion.num_joints)]))
+    mapping = folder / f"{path.stem}_map.json"
+    mapping.write_text(json.dumps({name: f"J{motion.names.index(name)}" for name in skeleton.MODEL_NAMES}))
+    return renamed, mapping
+
+
+def test_joint_map_files_for_content_and_style(tiny_run, clips, tmp_path, cli):
+    content, content_map = _renamed(clips["neutral"], tmp_path)
+    style, style_map = _renamed(clips["angry"], tmp_path)
+    plain, mapped = tmp_path / "plain.bvh", tmp_path / "mapped.bvh"
+    common = ("--ckpt", tiny_run, "--ik-steps", 0)
+    assert cli("stylize", *common, "--content", clips["neutral"], "--style", clips["angry"],
+               "--out", plain).returncode == 0
+    proc = cli("stylize", *common, "--content", content, "--content-map", content_map, "--style", style,
+               "--style-map", style_map, "--out", mapped)
+    assert proc.returncode == 0, proc.stderr
+    np.testing.assert_allclose(np.load(mapped.with_suffix(".npy")), np.load(plain.with_suffix(".npy")),
+                               rtol=1e-5, atol=1e-5)
+    assert bvh.read(mapped).names == bvh.read(content).names  # written on the content's own skeleton
+    # the style map is the one read for the reference: without it the reference cannot be mapped
+    proc = cli("stylize", *common, "--content", content, "--content-map", content_map, "--style", style,
+               "--out", tmp_path / "x.bvh")
+    assert proc.returncode == 2 and "lacks" in proc.stderr and style.name in proc.stderr
+    gen = cli("generate", *common, "--action", "walk", "--style", style, "--style-map", style_map, "--n", 1,
+              "--out", tmp_path / "gen")
+    assert gen.returncode == 0, gen.stderr
+    assert bvh.read(tmp_path / "gen" / "walk_00.bvh").names == bvh.read(style).names
+    bad = tmp_path / "bad_map.json"
+    bad.write_text(json.dumps({"Tail": "J0"}))
+    proc = cli("stylize", *common, "--content", content, "--content-map", bad, "--style", clips["angry"],
+               "--out", tmp_path / "y.bvh")
+    assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1
+    assert f"{bad}: Tail are not model joints" in proc.stderr
 
 
 def test_generate_unknown_action_lists_the_valid_ones(tiny_run, clips, tmp_path, cli):

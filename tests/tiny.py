@@ -26,3 +26,8 @@ def tiny_config(cache_dir, **overrides):
         section, field = key.split(".")
         c[section][field] = value
     return c
+
+
+def get_config(cache_dir: str):
+    """The tiny config as a config file for train.py: ``--config tests/tiny.py:<cache dir>``."""
+    return tiny_config(cache_dir)

@@ -23,7 +23,8 @@ def eval_config() -> ml_collections.ConfigDict:
     c.gru.learning_rate = 1e-3
 
     c.stgcn = ml_collections.ConfigDict()
-    c.stgcn.width = -1.0          # channel multiplier; -1 = 1.0 on a GPU/TPU, 0.25 on a CPU
+    c.stgcn.width = 0.25          # channel multiplier, the same on every backend (Park et al.: 1.0);
+                                  # the published figures were all measured with 0.25
     c.stgcn.steps = 600           # Park et al. train 3000 iterations at width 1.0 on a GPU
     c.stgcn.batch_size = 32
     c.stgcn.learning_rate = 1e-2

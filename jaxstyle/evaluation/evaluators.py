@@ -9,8 +9,10 @@ Three evaluators, each a separate network with its own orbax checkpoint:
 They are trained on the training windows of the same dataset and split as the
 model (balanced by label), and stored under
 ``<dir>/<name>/{checkpoint/, meta.json}``; ``meta.json`` records the dataset
-key, the split file lists and the validation accuracy. A cached evaluator is
-used only when its dataset key and split match the run's.
+key, the split file lists, the evaluator's definition (network settings, the
+ST-GCN width included, and seed) and the validation accuracy. A cached evaluator
+is used only when its dataset key, split and definition match the run's and the
+evaluation config's.
 """
 
 from __future__ import annotations
@@ -48,11 +50,32 @@ def _make(kind: str, classes: int, cfg) -> nnx.Module:
 
 
 def stgcn_width(cfg) -> float:
-    """The configured ST-GCN width; -1 means 1.0 on a GPU/TPU and 0.25 on a CPU."""
+    """The configured ST-GCN channel multiplier: one fixed value, whatever the backend."""
     width = float(cfg.stgcn.width)
-    if width > 0:
-        return width
-    return 1.0 if jax.default_backend() in ("gpu", "tpu") else 0.25
+    if not width > 0:
+        raise ValueError(f"evaluation config stgcn.width = {cfg.stgcn.width}: the ST-GCN width must be a "
+                         "positive channel multiplier (0.25 is the default; it no longer depends on the backend)")
+    return width
+
+
+def definition(name: str, cfg) -> dict[str, Any]:
+    """What makes evaluator `name`: its network settings (with the ST-GCN width resolved) and the seed."""
+    net, _ = KINDS[name]
+    section = cfg.gru.to_dict() if net == "gru" else {**cfg.stgcn.to_dict(), "width": stgcn_width(cfg)}
+    return {"network": net, **{k: section[k] for k in sorted(section)}, "seed": int(cfg.seed)}
+
+
+def recorded_definition(meta: dict[str, Any]) -> dict[str, Any] | None:
+    """The definition a cached evaluator was trained with (older entries: rebuilt from their config)."""
+    if "definition" in meta:
+        return meta["definition"]
+    config = meta.get("config")
+    if not config or meta.get("network") not in ("gru", "stgcn"):
+        return None
+    section = dict(config[meta["network"]])
+    if meta["network"] == "stgcn":
+        section["width"] = meta.get("stgcn_width")
+    return {"network": meta["network"], **{k: section[k] for k in sorted(section)}, "seed": config.get("seed")}
 
 
 @dataclasses.dataclass
@@ -166,6 +189,7 @@ def train_evaluator(name: str, ds: MotionDataset, cfg, progress: bool = True) ->
         "train_accuracy": train_acc, "val_accuracy": val_acc, "final_loss": float(loss),
         "steps": steps, "seconds": round(time.perf_counter() - start, 1),
         "stgcn_width": stgcn_width(cfg) if net == "stgcn" else None,
+        "definition": definition(name, cfg),
         "config": json.loads(cfg.to_json_best_effort()),
     }
     logging.info("evaluator %s: validation accuracy %.3f (train %.3f), %d steps in %.0f s", name, val_acc,
@@ -240,6 +264,23 @@ def check_split(evaluator: Evaluator, ds: MotionDataset, where: pathlib.Path) ->
             "--evaluators folder, or delete this one to retrain on the checkpoint's split.")
 
 
+def check_definition(evaluator: Evaluator, cfg, where: pathlib.Path) -> None:
+    """RunError unless the cached evaluator was trained with the evaluation config's definition of it."""
+    want, got = definition(evaluator.name, cfg), recorded_definition(evaluator.meta)
+    if got == want:
+        return
+    if got is None:
+        diffs = "it records no definition"
+    else:
+        prefix = {"network": "", "seed": ""}
+        diffs = ", ".join(f"{prefix.get(k, want['network'] + '.')}{k}: cached {got.get(k)!r}, config {want.get(k)!r}"
+                          for k in sorted(set(want) | set(got)) if got.get(k) != want.get(k))
+    raise RunError(
+        f"{where / evaluator.name}: this evaluator was trained with another definition than the evaluation "
+        f"config ({diffs}). Set the config to match (e.g. --config.stgcn.width=...), pass another "
+        "--evaluators folder, or delete this one to retrain.")
+
+
 def get_evaluators(ds: MotionDataset, cfg, directory: pathlib.Path, progress: bool = True,
                    names=tuple(KINDS)) -> dict[str, Evaluator]:
     """Every evaluator for the run's split: loaded from `directory` or trained and saved there."""
@@ -248,6 +289,7 @@ def get_evaluators(ds: MotionDataset, cfg, directory: pathlib.Path, progress: bo
         ev = load(name, directory, cfg)
         if ev is not None:
             check_split(ev, ds, directory)
+            check_definition(ev, cfg, directory)
             logging.info("evaluator %s: cached in %s (validation accuracy %.3f)", name, directory / name,
                          ev.meta["val_accuracy"])
         else:
@@ -260,6 +302,8 @@ def get_evaluators(ds: MotionDataset, cfg, directory: pathlib.Path, progress: bo
 def default_directory(cache_root: pathlib.Path, ds: MotionDataset, cfg) -> pathlib.Path:
     """<cache>/evaluators/<dataset>-<dataset key>-<hash of the evaluator settings>."""
     from jaxstyle.data import cache
+    # The same hash as when the width could be -1 (then resolved to 0.25 on a CPU): the cached
+    # evaluators behind the published figures keep their folder.
     settings = {"gru": cfg.gru.to_dict(), "stgcn": {**cfg.stgcn.to_dict(), "width": stgcn_width(cfg)},
                 "seed": int(cfg.seed)}
     return cache_root / "evaluators" / f"{ds.spec.dataset}-{ds.key}-{cache.key_of(settings)[:8]}"

@@ -1,32 +1,68 @@
 """The paper's metrics (section 4.1.2), as Action2Motion and the ST-GCN evaluator define them.
 
-* FID = |mu1 - mu2|^2 + Tr(S1 + S2 - 2 (S1 S2)^1/2), unbiased covariances, scipy sqrtm.
+* FID = |mu1 - mu2|^2 + Tr(S1 + S2 - 2 (S1 S2)^1/2), unbiased covariances, scipy sqrtm. Only where
+  it can be estimated: with no more samples than feature dimensions a covariance is singular and the
+  figure is ``Unavailable`` (with the reason); an imaginary part of the square root above
+  ``IMAG_TOLERANCE`` (relative to its largest real entry) raises ``FrechetError``, never dropped.
 * Accuracy = share of samples whose predicted class is the target class.
 * Diversity = mean distance of `pairs` random pairs (with replacement) of all samples.
-* Multimodality = mean distance of `pairs` random same-class pairs per class, averaged over classes.
+* Multimodality = for each class, the mean distance of `pairs` random pairs of samples of that class,
+  both members drawn independently (a pair may repeat a sample), averaged over the classes.
 """
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import scipy.linalg
 
+IMAG_TOLERANCE = 1e-6
 
-def fid(features_a: np.ndarray, features_b: np.ndarray) -> float:
-    """Frechet distance between Gaussians fitted to features [N, F] and [M, F]."""
+
+@dataclasses.dataclass(frozen=True)
+class Unavailable:
+    """A figure that cannot be estimated (or whose computation failed), with the reason."""
+
+    reason: str
+
+
+class FrechetError(ValueError):
+    """The Frechet distance's matrix square root is not real within the tolerance."""
+
+
+def fid(features_a: np.ndarray, features_b: np.ndarray) -> float | Unavailable:
+    """Frechet distance between Gaussians fitted to features [N, F] and [M, F], or Unavailable."""
     a = np.asarray(features_a, np.float64)
     b = np.asarray(features_b, np.float64)
     if a.shape[0] < 2 or b.shape[0] < 2:
         raise ValueError("FID needs at least two samples on each side")
+    dims, fewest = a.shape[1], min(a.shape[0], b.shape[0])
+    if fewest <= dims:  # rank(covariance) <= samples - 1 < dims: singular
+        return Unavailable(f"{fewest} samples {'<' if fewest < dims else '='} {dims} dims")
     mu_a, mu_b = a.mean(0), b.mean(0)
     cov_a, cov_b = np.cov(a, rowvar=False), np.cov(b, rowvar=False)
     root = scipy.linalg.sqrtm(cov_a @ cov_b)
-    if not np.isfinite(root).all():
-        eps = 1e-6 * np.eye(cov_a.shape[0])
+    if not np.isfinite(root).all():  # a covariance singular in spite of enough samples (constant features)
+        eps = 1e-6 * np.eye(dims)
         root = scipy.linalg.sqrtm((cov_a + eps) @ (cov_b + eps))
     if np.iscomplexobj(root):
+        imag = float(np.abs(root.imag).max())
+        scale = max(float(np.abs(root.real).max()), 1e-300)
+        if imag > IMAG_TOLERANCE * scale:
+            raise FrechetError(f"the covariance product's square root has an imaginary part "
+                               f"{imag:.3g} ({imag / scale:.2g} of its largest real entry, tolerance "
+                               f"{IMAG_TOLERANCE:g})")
         root = root.real
     return float(np.sum((mu_a - mu_b) ** 2) + np.trace(cov_a + cov_b - 2.0 * root))
+
+
+def frechet_or_unavailable(features_a: np.ndarray, features_b: np.ndarray) -> float | Unavailable:
+    """`fid`, with a FrechetError turned into an Unavailable that names it (one failed replication)."""
+    try:
+        return fid(features_a, features_b)
+    except FrechetError as e:
+        return Unavailable(f"failed: {e}")
 
 
 def accuracy(logits_or_predictions: np.ndarray, labels: np.ndarray) -> float:
@@ -53,18 +89,18 @@ def diversity(features: np.ndarray, rng: np.random.Generator, pairs: int = 200) 
 
 def multimodality(features: np.ndarray, labels: np.ndarray, rng: np.random.Generator,
                   pairs: int = 20) -> float:
-    """Mean distance of `pairs` random pairs of distinct same-class samples, averaged over classes with 2+ samples."""
+    """Action2Motion's multimodality of features [N, F] with class labels [N].
+
+    For every class: `pairs` pairs of that class's samples, each member drawn uniformly and
+    independently (so a pair may be one sample twice, distance 0, as in Action2Motion's rejection
+    loop); the mean distance per class, averaged over the classes. One difference: Action2Motion
+    averages over every label of the dataset and would loop forever on a label with no sample;
+    here the average is over the classes present in `labels` (the protocol conditions every
+    generated sample on a drawn window's action, so the classes absent from a draw have no samples).
+    """
     per_class = []
     for c in np.unique(labels):
         idx = np.flatnonzero(labels == c)
-        if len(idx) < 2:
-            continue
-        first = rng.choice(idx, pairs)
-        second = np.empty(pairs, dtype=idx.dtype)
-        for k in range(pairs):  # rejection sampling of a different sample of the class
-            other = first[k]
-            while other == first[k]:
-                other = rng.choice(idx)
-            second[k] = other
+        first, second = rng.choice(idx, pairs), rng.choice(idx, pairs)
         per_class.append(np.linalg.norm(features[first] - features[second], axis=1).mean())
     return float(np.mean(per_class)) if per_class else float("nan")

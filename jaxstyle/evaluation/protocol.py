@@ -15,9 +15,11 @@ Style transfer (Table 2 layout), per replication r:
   exists). CRA = ST-GCN action accuracy against the content's action; SRA =
   ST-GCN style accuracy against the reference's style; FMD = FID of the
   action ST-GCN's features of the results against the real validation
-  windows. The real row scores the content windows themselves; the
-  "no transfer" row returns the content unchanged (its SRA is what a
-  stylizer that ignores the reference gets).
+  windows (unavailable, with the reason, when there are no more distinct
+  contents than feature dimensions). The real row scores the content
+  windows themselves (its FMD is theirs against themselves, 0 wherever it
+  can be estimated); the "no transfer" row returns the content unchanged
+  (its SRA is what a stylizer that ignores the reference gets).
 
 On the synthetic data, ground truth: the same content rendered in the target
 style is known, so the mean per-joint position error of a transfer to it is
@@ -98,13 +100,13 @@ def generation_replication(ctx: Context, r: int) -> dict[str, dict[str, float]]:
     f1, lg1 = ctx.predict("gru_action", ctx.motion(gt1), lengths, gru_key)
     f2, _ = ctx.predict("gru_action", ctx.motion(gt2), ds.lengths[gt2], gru_key)
     model = {
-        "fid": metrics.fid(f1, f_gen),
+        "fid": metrics.frechet_or_unavailable(f1, f_gen),
         "accuracy": metrics.accuracy(lg_gen, actions),
         "diversity": metrics.diversity(f_gen, rng, cfg.diversity_pairs),
         "multimodality": metrics.multimodality(f_gen, actions, rng, cfg.multimodality_pairs),
     }
     real = {
-        "fid": metrics.fid(f1, f2),
+        "fid": metrics.frechet_or_unavailable(f1, f2),
         "accuracy": metrics.accuracy(lg1, actions),
         "diversity": metrics.diversity(f1, rng, cfg.diversity_pairs),
         "multimodality": metrics.multimodality(f1, actions, rng, cfg.multimodality_pairs),
@@ -145,15 +147,16 @@ def transfer_replication(ctx: Context, r: int) -> tuple[dict[str, dict[str, floa
     unique = np.unique(content)
     f_real, lg_real_act = ctx.predict("stgcn_action", ctx.motion(unique), ds.lengths[unique], key)
     _, lg_real_sty = ctx.predict("stgcn_style", ctx.motion(unique), ds.lengths[unique], key)
-    lg_id_sty = lg_real_sty[np.searchsorted(unique, content)]  # doing nothing: each content as it is
+    same = np.searchsorted(unique, content)  # doing nothing: each content as it is
     model = {"cra": metrics.accuracy(lg_act, ds.action[content]),
              "sra": metrics.accuracy(lg_sty, target),
-             "fmd": metrics.fid(f_real, f_out)}
+             "fmd": metrics.frechet_or_unavailable(f_real, f_out)}
     real = {"cra": metrics.accuracy(lg_real_act, ds.action[unique]),
-            "sra": metrics.accuracy(lg_real_sty, ds.style[unique]), "fmd": 0.0}
-    identity = {"cra": metrics.accuracy(lg_real_act[np.searchsorted(unique, content)], ds.action[content]),
-                "sra": metrics.accuracy(lg_id_sty, target),
-                "fmd": 0.0}
+            "sra": metrics.accuracy(lg_real_sty, ds.style[unique]),
+            "fmd": metrics.frechet_or_unavailable(f_real, f_real)}
+    identity = {"cra": metrics.accuracy(lg_real_act[same], ds.action[content]),
+                "sra": metrics.accuracy(lg_real_sty[same], target),
+                "fmd": metrics.frechet_or_unavailable(f_real, f_real[same])}
     preds = {"cra_true": ds.action[content], "cra_pred": lg_act.argmax(-1),
              "sra_true": target, "sra_pred": lg_sty.argmax(-1)}
     return {"model": model, "real": real, "no_transfer": identity}, preds

@@ -16,11 +16,17 @@ TRANSFER_COLUMNS = (("cra", "CRA %", True), ("sra", "SRA %", True), ("fmd", "FMD
 GROUND_TRUTH_ROWS = (("transfer_mpjpe", "stylized vs ground truth"), ("no_transfer_mpjpe", "content unchanged vs ground truth"))
 
 
-def cell(summary: dict[str, float] | None, percent: bool) -> str:
-    if not summary or summary.get("n", 0) == 0:
+def cell(summary: dict[str, Any] | None, percent: bool) -> str:
+    """'mean ± ci95'; 'n/a (reason)' where no replication gave a number; the failed ones counted."""
+    if not summary:
         return "-"
+    if summary.get("n", 0) == 0:
+        return f"n/a ({summary.get('unavailable') or 'no value'})"
     scale = 100.0 if percent else 1.0
-    return f"{summary['mean'] * scale:.2f} ± {summary['ci95'] * scale:.2f}"
+    text = f"{summary['mean'] * scale:.2f} ± {summary['ci95'] * scale:.2f}"
+    if summary.get("failed"):
+        text += f" ({summary['failed']} of {summary['replications']} replications failed)"
+    return text
 
 
 def _table(title: str, columns, rows: list[tuple[str, dict]], markdown: bool) -> str:
@@ -72,7 +78,7 @@ def tables(results: dict[str, Any], markdown: bool = False) -> str:
 
 def comparison_tables(base_name: str, base: dict, others: list[tuple[str, dict]], markdown: bool = False) -> str:
     """Paper Tables 3-4 (Welch's t, df, p, Cohen's d, Bonferroni) and Table 5 (CRA/SRA per checkpoint)."""
-    from jaxstyle.evaluation.statistics import welch
+    from jaxstyle.evaluation.statistics import finite_values, welch
     m = len(others)
     lines = []
     header = ["metric", "vs", "ours", "theirs", "t", "df", "p (unrounded)", "Cohen's d", f"p < {0.05 / m:.4g}"]
@@ -86,7 +92,12 @@ def comparison_tables(base_name: str, base: dict, others: list[tuple[str, dict]]
                 b = ((other.get(section) or {}).get("model") or {}).get(key)
                 if not b:
                     continue
-                w = welch(a["values"], b["values"], comparisons=m)
+                va, vb = finite_values(a), finite_values(b)
+                if len(va) < 2 or len(vb) < 2:
+                    why = f"n/a (a t-test needs 2+ values on each side; {len(va)} and {len(vb)})"
+                    rows.append([title, name, cell(a, pct), cell(b, pct), why, "-", "-", "-", "-"])
+                    continue
+                w = welch(va, vb, comparisons=m)
                 rows.append([title, name, cell(a, pct), cell(b, pct), f"{w['t']:.3f}", f"{w['df']:.1f}",
                              repr(w["p"]), f"{w['cohens_d']:.3f}", "yes" if w["significant"] else "no"])
     title = (f"Tables 3-4 - {base_name} against {m} other checkpoint(s): two-sided Welch's t-test, "
@@ -140,9 +151,12 @@ def plot_replications(results: dict[str, Any], path: pathlib.Path) -> None:
     fig, axes = plt.subplots(rows, cols, figsize=(3.2 * cols, 2.6 * rows), squeeze=False)
     for ax, (title, series) in zip(axes.ravel(), panels):
         for i, (name, summary) in enumerate(series.items()):
-            values = np.asarray(summary["values"])
+            values = np.asarray([np.nan if x is None else x for x in summary["values"]], np.float64)
             ax.scatter(np.full(len(values), i) + np.linspace(-0.15, 0.15, len(values)), values, s=8)
-            ax.errorbar([i], [summary["mean"]], yerr=[summary["ci95"]], color="k", capsize=4)
+            if summary.get("n", len(values)) > 0:
+                ax.errorbar([i], [summary["mean"]], yerr=[summary["ci95"]], color="k", capsize=4)
+            else:
+                ax.text(i, 0.5, "n/a", transform=ax.get_xaxis_transform(), ha="center", fontsize=7)
         ax.set_xticks(range(len(series)))
         ax.set_xticklabels(list(series), fontsize=7)
         ax.set_title(title, fontsize=8)
@@ -184,7 +198,8 @@ def markdown_report(results: dict[str, Any], images: dict[str, str]) -> str:
     lines += [f"Dataset `{results['dataset']}` (cache key `{results['dataset_key']}`), "
               f"{results['train_windows']} training and {results['val_windows']} validation windows; "
               f"{results['replications']} replications (seeds 0..{results['replications'] - 1}).", "",
-              "Evaluators (trained by this project on the training split; accuracy on the validation split):", ""]
+              "Evaluators (trained by this project on the training split; accuracy on the validation split; "
+              f"ST-GCN width {results.get('stgcn_width', '?')} on every backend):", ""]
     for name, e in ev.items():
         lines.append(f"- `{name}`: validation accuracy {100 * e['val_accuracy']:.1f} % "
                      f"(training {100 * e['train_accuracy']:.1f} %), {e['dir']}")

@@ -19,9 +19,16 @@ from jaxstyle.training.logs import quiet_libraries
 from jaxstyle.training.run_files import RunError
 
 
-def _summaries(records: list[dict[str, float]]) -> dict[str, dict[str, Any]]:
+def _number(value) -> float | None:
+    """A replication's value for metrics.json: the number, or None (null) where it has none."""
+    if isinstance(value, metrics.Unavailable) or value is None or not np.isfinite(float(value)):
+        return None
+    return float(value)
+
+
+def _summaries(records: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
     keys = records[0].keys()
-    return {k: {**summarize([r[k] for r in records]), "values": [float(r[k]) for r in records]} for k in keys}
+    return {k: {**summarize([r[k] for r in records]), "values": [_number(r[k]) for r in records]} for k in keys}
 
 
 def _collect(per_rep: list[dict[str, dict[str, float]]]) -> dict[str, dict[str, dict[str, Any]]]:
@@ -81,7 +88,9 @@ def evaluate(ckpt: str | pathlib.Path, cfg, cache_dir: str | None = None, data_d
         "styles": list(ds.styles), "actions": list(ds.actions),
         "evaluators": {name: {"val_accuracy": e.meta["val_accuracy"], "train_accuracy": e.meta["train_accuracy"],
                               "dir": str(directory / name), "network": e.meta["network"],
-                              "stgcn_width": e.meta.get("stgcn_width")} for name, e in evs.items()},
+                              "stgcn_width": e.meta.get("stgcn_width"),
+                              "definition": evaluators_lib.recorded_definition(e.meta)} for name, e in evs.items()},
+        "stgcn_width": evaluators_lib.stgcn_width(cfg),
         "generation": _collect(gen_reps) if gen_reps else None,
         "transfer": _collect(tr_reps) if tr_reps else None,
         "ground_truth": _summaries(gt_reps) if gt_reps else None,

@@ -2,7 +2,9 @@
 
 * mean and 1.96 sigma / sqrt(n), sigma the population standard deviation over
   the n replications (Action2Motion's formula); ACTOR's tables print 1.96 x
-  variance instead, reported beside it and flagged as such;
+  variance instead, reported beside it and flagged as such; replications
+  without a finite value are counted and their reasons kept, never dropped
+  silently;
 * Welch's t-test (two-sided), its Welch-Satterthwaite degrees of freedom, the
   unrounded p-value, Cohen's d with the pooled standard deviation, and
   significance under a Bonferroni-corrected threshold alpha / m.
@@ -11,21 +13,56 @@
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import scipy.stats
 
+from jaxstyle.evaluation.metrics import Unavailable
 
-def summarize(values) -> dict[str, float]:
-    """{'mean', 'ci95', 'std', 'n', 'actor_1.96var'} of per-replication values."""
-    v = np.asarray(values, np.float64)
-    v = v[np.isfinite(v)]
+
+def _failure(value) -> str | None:
+    """Why a replication's value is not a finite number, or None when it is one."""
+    if value is None:
+        return "no value"
+    if isinstance(value, Unavailable):
+        return value.reason
+    if not math.isfinite(float(value)):
+        return f"non-finite value ({float(value)})"
+    return None
+
+
+def summarize(values) -> dict[str, Any]:
+    """{'mean', 'ci95', 'std', 'n', 'actor_1.96var', 'replications', 'failed', 'failures'[, 'unavailable']}.
+
+    `values` holds one entry per replication: a number, an ``Unavailable`` (with its reason) or
+    None. Only finite numbers enter the mean; every other entry is counted in 'failed' and its
+    reason in 'failures' ({reason: count}); when no replication gave a number, 'unavailable'
+    says why and the figures are NaN.
+    """
+    values = list(values)
+    failures: dict[str, int] = {}
+    finite = []
+    for value in values:
+        reason = _failure(value)
+        if reason is None:
+            finite.append(float(value))
+        else:
+            failures[reason] = failures.get(reason, 0) + 1
+    out: dict[str, Any] = {"replications": len(values), "failed": len(values) - len(finite), "failures": failures}
+    v = np.asarray(finite, np.float64)
     if v.size == 0:
+        out["unavailable"] = "; ".join(failures) if failures else "no replications"
         return {"mean": float("nan"), "ci95": float("nan"), "std": float("nan"), "n": 0,
-                "actor_1.96var": float("nan")}
+                "actor_1.96var": float("nan"), **out}
     std = float(v.std())
     return {"mean": float(v.mean()), "ci95": 1.96 * std / math.sqrt(v.size), "std": std, "n": int(v.size),
-            "actor_1.96var": 1.96 * float(v.var())}
+            "actor_1.96var": 1.96 * float(v.var()), **out}
+
+
+def finite_values(summary: dict[str, Any]) -> list[float]:
+    """The per-replication numbers of a summary ('values'), without its failed replications."""
+    return [float(x) for x in summary.get("values", []) if x is not None and math.isfinite(float(x))]
 
 
 def welch(a, b, comparisons: int = 1, alpha: float = 0.05) -> dict[str, float]:
