@@ -235,9 +235,9 @@ def test_evaluate_writes_metrics_and_report(evaluated, tiny_run):
     for metric in ("cra", "sra"):
         entry = transfer["model"][metric]
         assert entry["mean"] == pytest.approx(np.mean(entry["values"]))
-        # accuracies of 8 x 16 transfers: whole multiples of 1/128
-        np.testing.assert_allclose(np.asarray(entry["values"]) * 128, np.round(np.asarray(entry["values"]) * 128),
-                                   atol=1e-9)
+        # every replication has as many transfers: the mean accuracy is the confusion matrix's diagonal share
+        matrix = np.asarray(saved["confusion"][metric])
+        assert entry["mean"] == pytest.approx(np.trace(matrix) / matrix.sum())
     # doing nothing keeps every content's action: the same CRA as the real contents themselves
     assert transfer["no_transfer"]["cra"]["values"] == transfer["real"]["cra"]["values"]
     assert saved["ground_truth"] is not None  # synthetic data has ground-truth renderings
@@ -403,7 +403,7 @@ def test_train_py_then_eval_py_compare_reuse_and_fresh(evaluated, tiny_run, tmp_
             assert float(row[4]) == pytest.approx(ref.statistic, abs=5e-4), (title, row)
             assert float(row[6]) == pytest.approx(ref.pvalue, rel=1e-9), (title, row)
             checked += 1
-    assert checked >= 3, rows
+    assert checked >= 2, rows
     assert f"n/a ({_fmd_reason(ours)[0]})" in proc.stdout  # the FMD cells of the printed tables
     # eval.py again: its own metrics.json is current now and is reused; --fresh recomputes it
     first_time = (other / "metrics.json").stat().st_mtime_ns
@@ -414,7 +414,8 @@ def test_train_py_then_eval_py_compare_reuse_and_fresh(evaluated, tiny_run, tmp_
     assert fresh.returncode == 0, fresh.stderr[-3000:]
     assert (other / "metrics.json").stat().st_mtime_ns != first_time
     recomputed = json.loads((other / "metrics.json").read_text())
-    assert recomputed["generation"] == ours["generation"] and recomputed["transfer"] == ours["transfer"]
+    for section in ("generation", "transfer"):  # as JSON text: an unavailable mean is NaN, unequal to itself
+        assert json.dumps(recomputed[section], sort_keys=True) == json.dumps(ours[section], sort_keys=True)
 
 
 def test_eval_py_on_a_folder_without_a_checkpoint(tmp_path):

@@ -221,5 +221,7 @@ def markdown_report(results: dict[str, Any], images: dict[str, str]) -> str:
               "Style transfer: per replication, up to "
               f"{results['transfer_contents']} validation windows as content, each with a validation "
               "reference of every style; CRA and SRA from the ST-GCN classifiers; FMD is the FID of the action "
-              "ST-GCN's features against the real validation windows.", ""]
+              "ST-GCN's features against the real validation windows. FID and FMD are n/a, with the reason, where "
+              "a side has no more samples than feature dimensions (a singular covariance); a replication whose "
+              "square root is not real within the tolerance counts as failed.", ""]
     return "\n".join(lines)
