@@ -330,8 +330,8 @@ def test_evaluators_of_another_width_are_refused(evaluated, tiny_run, tmp_path):
         runner.evaluate(workdir, _tiny_eval_config(), cache_dir=str(cache), evaluators_dir=str(copy),
                         progress=False, write=False)
     explicit = _tiny_eval_config()
-    explicit.stgcn.width = 1.0  # another width set explicitly: that evaluator is the one to use
-    evaluators.check_definition(evaluators.load("stgcn_action", copy, explicit), explicit, copy)
+    explicit.stgcn.width = 1.0  # another width set explicitly: an evaluator of that width is the one to use
+    evaluators.check_definition(evaluators.Evaluator("stgcn_action", None, None, None, meta), explicit, copy)
 
 
 def test_evaluators_from_another_split_are_refused(evaluated, tiny_run, tmp_path):

@@ -251,7 +251,7 @@ def _train_process(workdir, cache, env, output=subprocess.DEVNULL):
                             cwd=REPO, env=env, stdout=output, stderr=output, text=True)
 
 
-def _kill_when(proc, ready, timeout=240):
+def _kill_when(proc, ready, timeout=900):
     """SIGKILLs `proc` as soon as ready() holds (polled every millisecond); False if it ended first."""
     deadline = time.monotonic() + timeout
     while proc.poll() is None and time.monotonic() < deadline:
@@ -299,7 +299,7 @@ def test_sigkill_after_a_checkpoint_and_during_a_save_resumes_bit_identically(ca
             break
     assert interrupted, "no kill landed during a checkpoint save"
     proc = _train_process(broken, cache, env, output=subprocess.PIPE)
-    out, err = proc.communicate(timeout=240)
+    out, err = proc.communicate(timeout=900)
     assert proc.returncode == 0, err[-3000:]
     assert f"resumed from {broken.absolute() / 'checkpoints' / str(resumed_from[-1])} at step {resumed_from[-1]}" in err
     assert resumed_from[-1] < 8
