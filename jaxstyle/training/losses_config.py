@@ -7,6 +7,8 @@ from typing import Any
 
 import numpy as np
 
+from jaxstyle.data.dataset import denormalize
+
 
 @dataclasses.dataclass(frozen=True)
 class LossConfig:
@@ -59,7 +61,6 @@ class LossConfig:
         """Positions [B, T, J, 3] in units of the data's mean spread, from model values (for foot_contact)."""
         if not self.std:
             raise ValueError("loss.foot_contact needs the data's statistics (LossConfig.from_config(config, std, mean))")
-        from jaxstyle.data.dataset import denormalize
         std = np.asarray(self.std, np.float32).reshape(values.shape[-2:])
         mean = np.asarray(self.mean, np.float32).reshape(values.shape[-2:])
         return denormalize(values, mean, std, self.representation) / float(np.sqrt(np.mean(std ** 2)))
