@@ -360,11 +360,11 @@ def _tiny_eval_flags(folder, cache):
             "--config.gru.steps=30", "--config.stgcn.steps=30", "--config.stgcn.width=0.125"]
 
 
-def _comparison_rows(stdout: str) -> dict[tuple[str, str], list[str]]:
-    """{(metric title, other run): cells} of the printed Tables 3-4."""
+def _comparison_rows(stdout: str) -> list[list[str]]:
+    """The cells of every row of the printed Tables 3-4, in order (generation, then transfer: both
+    have an "SRA %" row, so a row is known by its place, not by its title)."""
     lines = stdout.split("Tables 3-4", 1)[1].split("Table 5 layout", 1)[0].strip().splitlines()[3:]
-    rows = [re.split(r"\s{2,}", line.strip()) for line in lines if line.strip()]
-    return {(r[0], r[1]): r for r in rows}
+    return [re.split(r"\s{2,}", line.strip()) for line in lines if line.strip()]
 
 
 def test_train_py_then_eval_py_compare_reuse_and_fresh(evaluated, tiny_run, tmp_path):
@@ -386,14 +386,15 @@ def test_train_py_then_eval_py_compare_reuse_and_fresh(evaluated, tiny_run, tmp_
     assert (base / "metrics.json").stat().st_mtime_ns == base_time
     ours, theirs = json.loads((other / "metrics.json").read_text()), json.loads(saved_base)
     assert ours["step"] == 2 and theirs["step"] == 4
-    rows = _comparison_rows(proc.stdout)
+    rows = iter(_comparison_rows(proc.stdout))
     checked = 0
     for section, columns in (("generation", report.GENERATION_COLUMNS), ("transfer", report.TRANSFER_COLUMNS)):
         for key, title, _ in columns:
             a, b = ours[section]["model"].get(key), theirs[section]["model"].get(key)
-            if a is None:
+            if not a or not b:  # the report leaves such a metric out too
                 continue
-            row = rows[(title, str(base))]
+            row = next(rows)
+            assert row[:2] == [title, str(base)], row
             if None in a["values"] or None in b["values"]:
                 assert row[4].startswith("n/a (a t-test needs 2+ values on each side"), row
                 continue
