@@ -40,7 +40,7 @@ def test_fid_matches_a_plain_computation_and_is_zero_for_identical_sets():
     a = rng.normal(size=(300, 8))
     b = rng.normal(size=(200, 8)) @ rng.normal(size=(8, 8)) * 0.5 + 1.0
     assert metrics.fid(a, b) == pytest.approx(_naive_fid(a, b), rel=1e-6)
-    assert abs(metrics.fid(a, a)) < 1e-6
+    assert 0.0 <= metrics.fid(a, a) < 1e-6  # never the negative rounding error: a distance
     shift = np.arange(8.0)
     assert metrics.fid(a, a + shift) == pytest.approx(np.sum(shift ** 2), rel=1e-6)
 
@@ -68,6 +68,15 @@ def test_fid_refuses_an_imaginary_square_root_above_the_tolerance(monkeypatch):
     assert isinstance(failed, metrics.Unavailable) and failed.reason.startswith("failed: ")
     monkeypatch.setattr(metrics.scipy.linalg, "sqrtm", lambda m: true_sqrtm(m) + 1e-12j)  # rounding
     assert metrics.fid(a, b) == pytest.approx(real, rel=1e-9)
+
+
+def test_fid_refuses_a_negative_distance_beyond_rounding(monkeypatch):
+    rng = np.random.default_rng(1)
+    a = rng.normal(size=(100, 4))
+    real_sqrtm = metrics.scipy.linalg.sqrtm
+    monkeypatch.setattr(metrics.scipy.linalg, "sqrtm", lambda m: 3.0 * real_sqrtm(m))
+    with pytest.raises(metrics.FrechetError, match="negative"):
+        metrics.fid(a, a)
 
 
 def test_fid_needs_two_samples():

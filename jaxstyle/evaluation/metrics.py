@@ -54,7 +54,11 @@ def fid(features_a: np.ndarray, features_b: np.ndarray) -> float | Unavailable:
                                f"{imag:.3g} ({imag / scale:.2g} of its largest real entry, tolerance "
                                f"{IMAG_TOLERANCE:g})")
         root = root.real
-    return float(np.sum((mu_a - mu_b) ** 2) + np.trace(cov_a + cov_b - 2.0 * root))
+    value = float(np.sum((mu_a - mu_b) ** 2) + np.trace(cov_a + cov_b - 2.0 * root))
+    spread = float(np.trace(cov_a) + np.trace(cov_b))
+    if value < -IMAG_TOLERANCE * spread:
+        raise FrechetError(f"the distance came out negative ({value:.3g}), beyond rounding of the spread {spread:.3g}")
+    return max(value, 0.0)  # a negative within rounding (identical distributions) is zero
 
 
 def frechet_or_unavailable(features_a: np.ndarray, features_b: np.ndarray) -> float | Unavailable:
