@@ -231,13 +231,16 @@ class PreNorms(nn.Module):
         self.norm1, self.norm2 = layer_norm(dim, enabled), layer_norm(dim, enabled)
 
 
-def sa_ta_blocks(cfg) -> nn.ModuleList:
+def sa_ta_blocks(cfg, spatial=None, temporal=None) -> nn.ModuleList:
+    """cfg.depth rounds of a spatial then a temporal block (SA, TA unless other makers are given)."""
+    spatial = spatial or (lambda: SA(cfg.dim, cfg.heads, cfg.mlp_ratio, cfg.layer_norm))
+    temporal = temporal or (lambda: TA(cfg.dim, cfg.heads, cfg.mlp_ratio, cfg.frames, cfg.layer_norm))
     blocks = []
     for _ in range(cfg.depth):
         if cfg.spatial:
-            blocks.append(SA(cfg.dim, cfg.heads, cfg.mlp_ratio, cfg.layer_norm))
+            blocks.append(spatial())
         if cfg.temporal:
-            blocks.append(TA(cfg.dim, cfg.heads, cfg.mlp_ratio, cfg.frames, cfg.layer_norm))
+            blocks.append(temporal())
     return nn.ModuleList(blocks)
 
 
@@ -270,13 +273,9 @@ class ContentExtractor(nn.Module):
     def __init__(self, cfg):
         super().__init__()
         self.embed = JointEmbedding(cfg.joints, cfg.dim)
-        blocks = []
-        for _ in range(cfg.depth):
-            if cfg.spatial:
-                blocks.append(SAIN(cfg.dim, cfg.heads, cfg.mlp_ratio, cfg.content_residual))
-            if cfg.temporal:
-                blocks.append(TAIN(cfg.dim, cfg.heads, cfg.mlp_ratio, cfg.frames, cfg.content_residual))
-        self.blocks = nn.ModuleList(blocks)
+        self.blocks = sa_ta_blocks(
+            cfg, lambda: SAIN(cfg.dim, cfg.heads, cfg.mlp_ratio, cfg.content_residual),
+            lambda: TAIN(cfg.dim, cfg.heads, cfg.mlp_ratio, cfg.frames, cfg.content_residual))
 
     def forward(self, x, mask):
         return run_blocks(self.blocks, self.embed(x), mask)

@@ -325,14 +325,20 @@ def test_real_rows_are_the_floor_of_the_model_rows(evaluated):
     assert gt["transfer_mpjpe"]["mean"] > gt["no_transfer_mpjpe"]["mean"] > 0
 
 
-def test_evaluators_of_another_width_are_refused(evaluated, tiny_run, tmp_path):
-    _, folder = evaluated
+def _edited_copy(folder, tmp_path, name, edit):
+    """A copy of the evaluator folder with evaluator `name`'s meta.json changed by `edit`; (copy, meta)."""
     copy = tmp_path / "evaluators"
     shutil.copytree(folder, copy)
-    meta_path = copy / "stgcn_action" / "meta.json"
+    meta_path = copy / name / "meta.json"
     meta = json.loads(meta_path.read_text())
-    meta["definition"]["width"] = 1.0
+    edit(meta)
     meta_path.write_text(json.dumps(meta))
+    return copy, meta
+
+
+def test_evaluators_of_another_width_are_refused(evaluated, tiny_run, tmp_path):
+    _, folder = evaluated
+    copy, meta = _edited_copy(folder, tmp_path, "stgcn_action", lambda m: m["definition"].update(width=1.0))
     workdir, cache = tiny_run
     with pytest.raises(RunError, match=r"stgcn_action: this evaluator was trained with another definition than "
                                        r"the evaluation config \(stgcn.width: cached 1.0, config 0.125\)"):
@@ -345,12 +351,7 @@ def test_evaluators_of_another_width_are_refused(evaluated, tiny_run, tmp_path):
 
 def test_evaluators_from_another_split_are_refused(evaluated, tiny_run, tmp_path):
     _, folder = evaluated
-    copy = tmp_path / "evaluators"
-    shutil.copytree(folder, copy)
-    meta_path = copy / "gru_action" / "meta.json"
-    meta = json.loads(meta_path.read_text())
-    meta["train_files"] = meta["train_files"][1:]
-    meta_path.write_text(json.dumps(meta))
+    copy, _ = _edited_copy(folder, tmp_path, "gru_action", lambda m: m.update(train_files=m["train_files"][1:]))
     workdir, cache = tiny_run
     with pytest.raises(RunError, match="another dataset or split"):
         runner.evaluate(workdir, _tiny_eval_config(), cache_dir=str(cache), evaluators_dir=str(copy),
