@@ -61,6 +61,14 @@ class Run:
     def window(self) -> int:
         return int(self.info["window"])
 
+    def action_frames(self, action: str) -> int:
+        """The frames of one generated window of `action` that training fitted (``run_files.action_frames``).
+
+        The whole window for actions whose training windows are full, and for runs that predate the record.
+        """
+        frames = self.info.get("action_frames", {}).get(action, self.window)
+        return int(min(max(int(frames), 1), self.window))
+
     @property
     def mean(self) -> np.ndarray:
         return np.asarray(self.info["mean"], np.float32)

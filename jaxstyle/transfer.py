@@ -211,7 +211,10 @@ def generate(run: Run, action: str, style: Clip | None, n: int, seed: int,
     """N motions [n, T, 21, 3] of an action, in the reference's style when one is given.
 
     T is one model window, or `frames` when given: longer motions are chained
-    from overlapping windows (``chain_windows``). Positions are in the model
+    from overlapping windows (``chain_windows``). A window holds the frames the
+    generator was trained on for that action (``Run.action_frames``: all of
+    them, or fewer for an action whose training clips are shorter, as Xia's
+    punches are). Positions are in the model
     frame scaled to the reference's units (or the training units without a
     reference), at the run's frame rate.
     """
@@ -229,47 +232,61 @@ def generate(run: Run, action: str, style: Clip | None, n: int, seed: int,
     if frames is None:
         motion = _window_motions(run, action, n, seed, code)
     else:
-        motion = _long_motions(run, action, n, seed, frames, code)
+        motion, _ = long_motions(run, action, n, seed, frames, code)
     scale = 1.0 if style is None else size / style.size
     return motion / scale
 
 
-def _sample_windows(run: Run, action: str, count: int, seed: int) -> np.ndarray:
-    """`count` standardised generator windows [count, T, 21, 3] of an action."""
+def _sample_windows(run: Run, action: str, count: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """`count` standardised generator windows [count, T, 21, 3] of an action, and their mask [count, T].
+
+    The mask holds the first ``run.action_frames(action)`` frames: the generator attends to those
+    only, as it did in training for that action's windows; the frames past them are not motion.
+    """
     actions = np.full((count,), run.actions.index(action), np.int32)
+    mask = np.zeros((count, run.window), bool)
+    mask[:, :run.action_frames(action)] = True
     key = jax.random.fold_in(jax.random.key(seed), 0)
-    return chunked(run.generate, actions, key=key, size=16)
+    motion = chunked(lambda a, m, k: run.generate(a, k, m), actions, mask, key=key, size=16)
+    return motion, mask
 
 
 def _window_motions(run: Run, action: str, n: int, seed: int, code: np.ndarray | None) -> np.ndarray:
-    """One generator window per motion [n, T, 21, 3] (model frame), restyled by `code` when given."""
-    motion = _sample_windows(run, action, n, seed)
+    """One generator window per motion [n, T, 21, 3] (model frame; T = ``run.action_frames``), restyled by `code`."""
+    motion, mask = _sample_windows(run, action, n, seed)
     if code is not None:
-        mask = np.ones(motion.shape[:2], bool)
         codes = np.ascontiguousarray(np.broadcast_to(code, (n,) + code.shape))
         motion = chunked(run.inject, motion, codes, mask, size=16)
-    return run.denormalize(motion).astype(np.float64)
+    return run.denormalize(motion[:, :run.action_frames(action)]).astype(np.float64)
 
 
-def _long_motions(run: Run, action: str, n: int, seed: int, frames: int, code: np.ndarray | None) -> np.ndarray:
-    """Motions [n, frames, 21, 3] (model frame) chained from generator windows, restyled by `code` when given."""
-    starts, _ = continuation_starts(frames, run.window)
-    per_motion = 1 + (len(starts) - 1) * CANDIDATES
-    windows = run.denormalize(_sample_windows(run, action, n * per_motion, seed)).astype(np.float64)
+def long_motions(run: Run, action: str, n: int, seed: int, frames: int,
+                 code: np.ndarray | None = None) -> tuple[np.ndarray, list[list[int]]]:
+    """Motions [n, frames, 21, 3] (model frame) chained from generator windows, restyled by `code` when given.
+
+    Also returns, per motion, the first frame of each cross-fade (``chain_windows``).
+    """
+    window = run.action_frames(action)
+    rounds = continuation_rounds(frames, window)
+    per_motion = 1 + rounds * CANDIDATES
+    windows, _ = _sample_windows(run, action, n * per_motion, seed)
+    windows = run.denormalize(windows[:, :window]).astype(np.float64)
     windows = windows.reshape((n, per_motion) + windows.shape[1:])
-    motions = [chain_windows(w[0], w[1:].reshape((len(starts) - 1, CANDIDATES) + w.shape[1:]), frames)
-               for w in windows]
+    chained = [chain_windows(w[0], w[1:].reshape((rounds, CANDIDATES) + w.shape[1:]), frames) for w in windows]
+    motions = [m for m, _ in chained]
     if code is not None:
         motions = [stylize_positions(run, m, code) for m in motions]
-    return np.stack(motions)
+    return np.stack(motions), [seams for _, seams in chained]
 
 
 # -- longer motions from generator windows ---------------------------------------------------
-# Each further window is one of CANDIDATES draws of the generator. Each draw is turned and moved on
-# the ground so that its first SEAM_OVERLAP frames lie as close as they can on the motion's last
-# SEAM_OVERLAP frames (so the root path goes on from where it was, never back to the origin), then
-# cross-faded in over those frames; the draw kept is the one whose seam is smoothest (least joint
-# acceleration across it) and closest (least distance between the two over the overlap).
+# Each further window is one of CANDIDATES draws of the generator, entered at one of its first
+# frames (up to max_entry(window) frames in, so that it can join the motion at the phase the motion
+# is in: a punch drawn mid-strike need not be faded into a guard). Each draw and entry is turned and
+# moved on the ground so that its first SEAM_OVERLAP frames lie as close as they can on the
+# motion's last SEAM_OVERLAP frames (so the root path goes on from where it was, never back to the
+# origin), then cross-faded in over those frames; the one kept is the one whose seam is smoothest
+# (least joint acceleration across it) and closest (least distance between the two over the overlap).
 
 SEAM_OVERLAP = 8
 CANDIDATES = 16
@@ -277,15 +294,20 @@ CANDIDATES = 16
 SEAM_CONTEXT = 3
 
 
-def continuation_starts(frames: int, window: int) -> tuple[np.ndarray, int]:
-    """Start frames of the windows a motion of `frames` frames is chained from, and their overlap.
+def seam_overlap(window: int) -> int:
+    """The frames over which a further window is cross-faded in."""
+    return min(SEAM_OVERLAP, window // 2)
 
-    Window k > 0 is cross-faded in over frames [starts[k], starts[k] + overlap).
-    """
-    overlap = min(SEAM_OVERLAP, window // 2)
-    hop = window - overlap
-    count = 1 + max(0, -(-(frames - window) // hop))
-    return np.arange(count) * hop, overlap
+
+def max_entry(window: int) -> int:
+    """The latest frame of a draw at which it may be entered: each window still adds >= 2/3 of a hop."""
+    return (window - seam_overlap(window)) // 3
+
+
+def continuation_rounds(frames: int, window: int) -> int:
+    """How many further windows a motion of `frames` frames needs at most (each entered as late as allowed)."""
+    least_new = window - seam_overlap(window) - max_entry(window)
+    return max(0, -(-(frames - window) // least_new))
 
 
 def ground_fit(source: np.ndarray, target: np.ndarray) -> tuple[float, float, np.ndarray]:
@@ -310,31 +332,45 @@ def crossfade_weights(overlap: int) -> np.ndarray:
     return 0.5 - 0.5 * np.cos(np.pi * (np.arange(overlap) + 1.0) / (overlap + 1.0))
 
 
-def continue_motion(motion: np.ndarray, candidates: np.ndarray, overlap: int) -> np.ndarray:
-    """`motion` [F, J, 3] continued by the best of `candidates` [K, T, J, 3]: [F - overlap + T, J, 3]."""
+def continue_motion(motion: np.ndarray, candidates: np.ndarray, overlap: int, entries: int = 0) -> np.ndarray:
+    """`motion` [F, J, 3] continued by the best of `candidates` [K, T, J, 3], each entered at frame 0..`entries`.
+
+    Returns [F - overlap + T - entry, J, 3]; the cross-fade starts at frame F - overlap.
+    """
     tail = motion[-overlap:]
     w = crossfade_weights(overlap)[:, None, None]
     before = motion[-overlap - SEAM_CONTEXT:-overlap]
     best, best_cost = None, np.inf
     for candidate in candidates:
-        cos, sin, shift = ground_fit(candidate[:overlap], tail)
-        placed = preprocess.turn_y(candidate, cos, sin) + shift
-        seam = (1.0 - w) * tail + w * placed[:overlap]
-        across = np.concatenate([before, seam, placed[overlap:overlap + SEAM_CONTEXT]])
-        cost = (np.linalg.norm(np.diff(across, 2, axis=0), axis=-1).mean()
-                + np.linalg.norm(placed[:overlap] - tail, axis=-1).mean())
-        if cost < best_cost:
-            best, best_cost = np.concatenate([motion[:-overlap], seam, placed[overlap:]]), cost
+        for entry in range(entries + 1):
+            cos, sin, shift = ground_fit(candidate[entry:entry + overlap], tail)
+            placed = preprocess.turn_y(candidate[entry:], cos, sin) + shift
+            seam = (1.0 - w) * tail + w * placed[:overlap]
+            across = np.concatenate([before, seam, placed[overlap:overlap + SEAM_CONTEXT]])
+            cost = (np.linalg.norm(np.diff(across, 2, axis=0), axis=-1).mean()
+                    + np.linalg.norm(placed[:overlap] - tail, axis=-1).mean())
+            if cost < best_cost:
+                best, best_cost = np.concatenate([motion[:-overlap], seam, placed[overlap:]]), cost
     return best
 
 
-def chain_windows(first: np.ndarray, candidates: np.ndarray, frames: int) -> np.ndarray:
-    """One motion [frames, J, 3] from a first window [T, J, 3] and candidates [N - 1, K, T, J, 3] per further window."""
-    _, overlap = continuation_starts(frames, first.shape[0])
-    motion = first
+def chain_windows(first: np.ndarray, candidates: np.ndarray, frames: int) -> tuple[np.ndarray, list[int]]:
+    """One motion [frames, J, 3] from a first window [T, J, 3] and candidates [R, K, T, J, 3] per further window.
+
+    Windows are added until the motion is `frames` long (R >= ``continuation_rounds`` suffices);
+    also returns the first frame of each cross-fade.
+    """
+    window = first.shape[0]
+    overlap, entries = seam_overlap(window), max_entry(window)
+    motion, seams = first, []
     for group in candidates:
-        motion = continue_motion(motion, group, overlap)
-    return motion[:frames]
+        if motion.shape[0] >= frames:
+            break
+        seams.append(motion.shape[0] - overlap)
+        motion = continue_motion(motion, group, overlap, entries)
+    if motion.shape[0] < frames:
+        raise ValueError(f"{len(candidates)} further windows make {motion.shape[0]} of the {frames} frames asked for")
+    return motion[:frames], seams
 
 
 def to_bvh(template: bvh.Motion, joints: list[int], points: np.ndarray, targets: np.ndarray,

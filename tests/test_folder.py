@@ -166,6 +166,8 @@ def test_train_evaluate_and_generate_on_a_100style_folder(tmp_path):
     train(config, workdir)
     info = json.loads((workdir / "dataset.json").read_text())
     assert info["actions"] == list(folder.STYLE100_ACTIONS) and info["styles"] == ["Angry", "Happy", "Old", "Proud"]
+    frames = info["action_frames"]
+    assert set(frames) <= set(info["actions"]) and all(1 <= f <= 8 for f in frames.values())
     run = inference.load_run(workdir)
     # The generator's action embedding has a row for each of the data's eight actions.
     assert run.params["generator"]["action_token"]["embedding"].value.shape == (8, 16)

@@ -14,20 +14,26 @@ def pretrained():
     return inference.load_pretrained()
 
 
-def _near_seams(frames: int, window: int) -> np.ndarray:
-    """[frames - 1] whether the step from frame i to i + 1 lies within 2 frames of a cross-fade."""
-    starts, overlap = transfer.continuation_starts(frames, window)
-    near = np.zeros(frames - 1, bool)
-    for start in starts[1:]:
-        near[max(0, start - 2):start + overlap + 2] = True
+def _near_seams(seams: list[list[int]], frames: int, window: int) -> np.ndarray:
+    """[n, frames - 1] whether the step from frame i to i + 1 lies within 2 frames of a cross-fade."""
+    overlap = transfer.seam_overlap(window)
+    near = np.zeros((len(seams), frames - 1), bool)
+    for row, starts in zip(near, seams):
+        for start in starts:
+            row[max(0, start - 2):start + overlap + 2] = True
     return near
+
+
+def _speed(motion: np.ndarray) -> np.ndarray:
+    return np.linalg.norm(np.diff(motion, axis=1), axis=-1)  # [n, frames - 1, J]
 
 
 def test_chaining_windows_of_one_motion_gives_that_motion_back():
     """Windows cut from one long walk, each moved to the origin and turned, chain back into the walk."""
     positions = retarget.model_positions(synthetic.render(synthetic.sample_content("walk", 0), "old", fps=30.0))
     window, frames = 32, positions.shape[0]
-    starts, _ = transfer.continuation_starts(frames, window)
+    hop = window - transfer.seam_overlap(window)
+    starts = np.arange(0, frames - window + hop, hop)  # the last piece reaches the end
     assert len(starts) >= 3 and starts[-1] + window >= frames
     rng = np.random.default_rng(0)
     pieces = []
@@ -37,8 +43,10 @@ def test_chaining_windows_of_one_motion_gives_that_motion_back():
                                           rng.uniform(-np.pi, np.pi)))
     decoy = pieces[1][::-1]  # a candidate that does not go on from the motion: never chosen
     candidates = np.stack([np.stack([decoy, p]) for p in pieces[1:]])
-    chained = transfer.chain_windows(pieces[0], candidates, frames)
+    chained, seams = transfer.chain_windows(pieces[0], candidates, frames)
     assert chained.shape == positions.shape
+    # each piece was joined at its first frame, none entered later: a seam every hop
+    assert seams == [int(s) for s in starts[1:]]
     cos, sin, shift = transfer.ground_fit(chained, positions)
     placed = preprocess.turn_y(chained, cos, sin) + shift
     np.testing.assert_allclose(placed, positions, atol=1e-6 * retarget.skeleton_height(positions))
@@ -48,10 +56,11 @@ def test_a_long_walk_has_the_asked_length_and_no_faster_seams(pretrained):
     frames = int(round(SECONDS * pretrained.fps))
     motion = transfer.generate(pretrained, "walk", None, 2, 0, frames=frames)
     assert motion.shape == (2, frames, skeleton.NUM_JOINTS, 3) and np.isfinite(motion).all()
-    speed = np.linalg.norm(np.diff(motion, axis=1), axis=-1)  # [n, frames - 1, J]
-    near = _near_seams(frames, pretrained.window)
+    again, seams = transfer.long_motions(pretrained, "walk", 2, 0, frames)
+    np.testing.assert_allclose(again, motion, rtol=1e-6)
+    near = _near_seams(seams, frames, pretrained.window)
     assert near.sum() >= 10 * 9 and (~near).sum() >= 10 * 9
-    seam, rest = np.percentile(speed[:, near], 99), np.percentile(speed[:, ~near], 99)
+    seam, rest = np.percentile(_speed(motion)[near], 99), np.percentile(_speed(motion)[~near], 99)
     assert seam <= rest, f"99th percentile of the joint speed: {seam:.3f} near seams, {rest:.3f} elsewhere"
     # The root path goes on across the seams: it ends far from where it started, as far as a walk of
     # ten seconds goes without turning back (one window alone covers about a tenth of it).
@@ -60,6 +69,40 @@ def test_a_long_walk_has_the_asked_length_and_no_faster_seams(pretrained):
     net = np.linalg.norm(root[:, -1] - root[:, 0], axis=-1)
     one_window = np.linalg.norm(root[:, pretrained.window - 1] - root[:, 0], axis=-1)
     assert (net > 0.7 * travelled).all() and (net > 5 * one_window).all(), (net, travelled, one_window)
+
+
+def test_a_punch_uses_only_the_frames_its_training_windows_had_and_chains_without_faster_seams(pretrained):
+    """Xia's punch clips are shorter than a window (their training windows hold 20-25 of 32 frames):
+    the generator never fitted the frames past them, so a punch is one window of those frames and a
+    long punch is chained from them (with the whole window, the seams came out 3x faster).
+    Seams lie every 10-14 frames there, so they are held against single punch windows (no seam)."""
+    frames = pretrained.action_frames("punch")
+    assert frames < pretrained.window and pretrained.action_frames("walk") == pretrained.window
+    one = transfer.generate(pretrained, "punch", None, 16, 1)
+    assert one.shape == (16, frames, skeleton.NUM_JOINTS, 3) and np.isfinite(one).all()
+    motion, seams = transfer.long_motions(pretrained, "punch", 2, 0, int(round(SECONDS * pretrained.fps)))
+    seam = np.percentile(_speed(motion)[_near_seams(seams, motion.shape[1], frames)], 99)
+    alone = np.percentile(_speed(one), 99)
+    assert seam <= alone, f"99th percentile of the joint speed: {seam:.3f} near seams, {alone:.3f} in single windows"
+
+
+def test_a_draw_may_be_entered_past_its_first_frame():
+    """A continuation that matches the motion only from its 5th frame on is entered there."""
+    positions = retarget.model_positions(synthetic.render(synthetic.sample_content("walk", 0), "old", fps=30.0))
+    window = 32
+    overlap = transfer.seam_overlap(window)
+    first = positions[:window]
+    late = positions[window - overlap - 5:2 * window - overlap - 5]  # its frame 5 goes on from `first`
+    decoy = positions[window + 10:2 * window + 10]
+    out = transfer.continue_motion(first, np.stack([decoy, late]), overlap, transfer.max_entry(window))
+    np.testing.assert_allclose(out, positions[:out.shape[0]], atol=1e-9)
+    assert out.shape[0] == 2 * window - overlap - 5
+
+
+def test_too_few_windows_for_the_length_asked_is_an_error():
+    first = np.zeros((32, skeleton.NUM_JOINTS, 3))
+    with pytest.raises(ValueError, match="1 further windows make 56 of the 200 frames asked for"):
+        transfer.chain_windows(first, np.zeros((1, 2, 32, skeleton.NUM_JOINTS, 3)), 200)
 
 
 def test_a_motion_too_short_is_refused(pretrained):

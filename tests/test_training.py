@@ -312,3 +312,15 @@ def test_sigkill_after_a_checkpoint_and_during_a_save_resumes_bit_identically(ca
     assert len(leaves_a) == len(leaves_b) > 10
     for x, y in zip(leaves_a, leaves_b):
         np.testing.assert_array_equal(np.asarray(x), np.asarray(y))
+
+
+def test_action_frames_are_the_median_valid_frames_of_each_actions_training_windows():
+    import types
+    from jaxstyle.training import run_files
+    ds = types.SimpleNamespace(
+        actions=("walk", "punch", "kick"), train_indices=np.array([0, 1, 2, 3, 4, 6]),
+        action=np.array([0, 0, 1, 1, 1, 2, 2]), lengths=np.array([32, 32, 20, 25, 22, 9, 32]))
+    # window 5 (kick, 9 frames) is a validation window: the kick's training windows are full
+    assert run_files.action_frames(ds) == {"walk": 32, "punch": 22, "kick": 32}
+    ds.train_indices = np.array([0, 1])
+    assert run_files.action_frames(ds) == {"walk": 32}  # no training window, no record

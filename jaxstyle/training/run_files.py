@@ -50,6 +50,7 @@ def write(workdir: pathlib.Path, config: ml_collections.ConfigDict, ds: MotionDa
         "train_files": ds.train_files, "val_files": ds.val_files,
         "train_windows": int(len(ds.train_indices)), "val_windows": int(len(ds.val_indices)),
         "synthetic": ds.spec.dataset == "synthetic",
+        "action_frames": action_frames(ds),
     }
     if ds.spec.joint_map:
         info["joint_map"] = retarget.load_map(ds.spec.joint_map)
@@ -57,6 +58,18 @@ def write(workdir: pathlib.Path, config: ml_collections.ConfigDict, ds: MotionDa
     (workdir / "train.txt").write_text("".join(f + "\n" for f in ds.train_files))
     (workdir / "val.txt").write_text("".join(f + "\n" for f in ds.val_files))
     bvh.write(workdir / "skeleton.bvh", skeleton_template(ds))
+
+
+def action_frames(ds: MotionDataset) -> dict[str, int]:
+    """Per action with training windows, the median valid frames of those windows.
+
+    Actions whose clips are shorter than a window (Xia's punches: 20-25 of 32 frames) train the
+    generator on masked windows only, so its frames past that length are never fitted.
+    """
+    train = np.asarray(ds.train_indices)
+    actions, lengths = np.asarray(ds.action)[train], np.asarray(ds.lengths)[train]
+    return {name: int(np.median(lengths[actions == a])) for a, name in enumerate(ds.actions)
+            if (actions == a).any()}
 
 
 def skeleton_template(ds: MotionDataset) -> bvh.Motion:
