@@ -64,24 +64,24 @@ def write_folder(root: pathlib.Path, frames: int, clip_frames: int, styles: int 
 
 
 def _run(command: list[str]) -> tuple[float, int, int, list[str]]:
-    """(seconds, peak RSS in KiB, exit code, last output lines) of a child process."""
+    """(seconds, peak RSS in KiB, exit code, output lines) of a child process."""
     env = {**os.environ, "PYTHONPATH": str(REPO)}
     start = time.perf_counter()
     proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
-    tail = proc.stdout.read().splitlines()[-20:]
+    lines = proc.stdout.read().splitlines()
     _, status, usage = os.wait4(proc.pid, 0)
-    return time.perf_counter() - start, usage.ru_maxrss, os.waitstatus_to_exitcode(status), tail
+    return time.perf_counter() - start, usage.ru_maxrss, os.waitstatus_to_exitcode(status), lines
 
 
 def build_cache(data_dir: pathlib.Path, cache_dir: pathlib.Path) -> int:
     """Prints the seconds and peak RSS of ``python -m jaxstyle.data`` building the folder's cache entry."""
-    seconds, rss, code, tail = _run([sys.executable, "-m", "jaxstyle.data", str(data_dir), "--cache-dir",
+    seconds, rss, code, lines = _run([sys.executable, "-m", "jaxstyle.data", str(data_dir), "--cache-dir",
                                      str(cache_dir), "--fps", "30", "--window", "32", "--stride", "4"])
-    first = next((line for line in tail if line.startswith("dataset folder")), "(no summary line)")
+    first = next((line for line in lines if line.startswith("dataset folder")), "(no summary line)")
     print(f"python -m jaxstyle.data (builds the cache): {seconds:.1f} s, peak RSS {rss / 1024:.0f} MiB "
           f"(exit {code}); {first}", flush=True)
     if code != 0:
-        print("\n".join(tail), file=sys.stderr)
+        print("\n".join(lines[-20:]), file=sys.stderr)
     return code
 
 

@@ -1,10 +1,19 @@
 """Shared test set-up: two fake CPU devices (set before JAX starts) and the real-data folders."""
 
+import atexit
 import os
+import shutil
+import tempfile
 
 os.environ.setdefault("XLA_FLAGS", "--xla_force_host_platform_device_count=2")
 os.environ.setdefault("JAX_PLATFORMS", "cpu")
 os.environ.setdefault("JAXSTYLE_XLA_CACHE", "off")  # tests leave the user's compilation cache alone
+if "JAX_COMPILATION_CACHE_DIR" not in os.environ:
+    # ... and share one of their own, deleted at the end: the same programs built again by other tests,
+    # and the train.py / eval.py subprocesses, are read back instead of compiled again
+    _XLA_CACHE = tempfile.mkdtemp(prefix="jaxstyle-tests-xla-")
+    os.environ["JAX_COMPILATION_CACHE_DIR"] = _XLA_CACHE
+    atexit.register(shutil.rmtree, _XLA_CACHE, True)
 
 import pathlib  # noqa: E402
 
