@@ -1,6 +1,11 @@
 """Benchmark: train-step throughput and compile time of both branches at the paper's sizes.
 
     python bench/bench_train_step.py [--repeats 5] [--quick]
+    XLA_FLAGS=--xla_force_host_platform_device_count=2 python bench/bench_train_step.py --devices
+
+``--devices`` times each branch's step at the paper's sizes on one device and with
+the batch split over all devices (the data-parallel step of train.py), interleaved
+in one process; on a CPU, XLA_FLAGS makes the cores several devices.
 
 Paper sizes: batch 20, 32 frames, 21 joints, D 64, L 2 (configs/xia.py). Then
 how throughput grows with the batch size (at 32 frames) and with the frames
@@ -21,7 +26,7 @@ import numpy as np  # noqa: E402
 
 from jaxstyle.config import base_config  # noqa: E402
 from jaxstyle.models import ModelConfig  # noqa: E402
-from jaxstyle.training import state  # noqa: E402
+from jaxstyle.training import sharding, state  # noqa: E402
 from jaxstyle.training.losses_config import LossConfig  # noqa: E402
 from jaxstyle.training.steps import make_optimizer, make_train_step  # noqa: E402
 
@@ -57,11 +62,48 @@ def measure(branch: str, batch: int, frames: int, repeats: int) -> tuple[float, 
     return compile_s, batch / statistics.median(times)
 
 
+def _placed_step(branch: str, batch: int, frames: int, devices: list):
+    """[compiled step, params, opt_state, batch, key] of one branch with the batch split over `devices`."""
+    config = base_config()
+    config.data.window = frames
+    graphdef, params = state.create(branch, ModelConfig.from_config(config), 0)
+    tx = make_optimizer(1e-3, 1.0)
+    step = make_train_step(branch, graphdef, tx, LossConfig.from_config(config))
+    mesh = sharding.make_mesh(devices)
+    params, opt_state = sharding.replicate((params, tx.init(params)), mesh)
+    data = sharding.shard_batch(_batch(batch, frames, np.random.default_rng(0)), mesh)
+    key = jax.random.key(0)
+    return [step.lower(params, opt_state, data, key).compile(), params, opt_state, data, key]
+
+
+def compare_devices(repeats: int) -> None:
+    """Samples/s of each branch on one device and on all of them, timed interleaved."""
+    batch, frames = 20, 32
+    print(f"devices: {jax.device_count()} x {jax.devices()[0].device_kind}; batch {batch}, {frames} frames")
+    for branch in ("stylizer", "generator"):
+        runs = [_placed_step(branch, batch, frames, d) for d in (jax.devices()[:1], jax.devices())]
+        times = [[], []]
+        for r in range(repeats + 1):
+            for i, run in enumerate(runs):
+                compiled, params, opt_state, data, key = run
+                t = time.perf_counter()
+                run[1], run[2], terms = compiled(params, opt_state, data, jax.random.fold_in(key, r))
+                jax.block_until_ready(terms)
+                if r:  # the first call of each is a warm-up
+                    times[i].append(time.perf_counter() - t)
+        one, many = (batch / statistics.median(t) for t in times)
+        print(f"{branch:10s} 1 device {one:6.1f} samples/s, {jax.device_count()} devices {many:6.1f} samples/s "
+              f"({many / one:.2f}x)", flush=True)
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--quick", action="store_true", help="paper sizes only")
+    parser.add_argument("--devices", action="store_true", help="one device against all, at the paper's sizes")
     args = parser.parse_args()
+    if args.devices:
+        return compare_devices(args.repeats)
     print(f"device: {jax.devices()[0].device_kind} x {jax.device_count()}")
     print(f"{'branch':10s} {'batch':>5s} {'frames':>6s} {'compile s':>9s} {'samples/s':>9s}")
     cases = [(20, 32)]
