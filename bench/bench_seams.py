@@ -48,7 +48,7 @@ def main():
     print(f"{run.workdir} (step {run.step}): {args.n} motions x {args.seeds} seeds of {frames} frames per action")
     print(f"{'action':10s} {'window':>6s} {'seams':>5s} {'seam p99':>8s} {'rest p99':>8s} {'ratio':>5s} "
           f"{'single-window p99':>17s} {'ratio':>5s}")
-    for action in run.actions:
+    for action in run.trained_actions:
         window = run.action_frames(action)
         overlap = transfer.seam_overlap(window)
         seam_speeds, rest_speeds, counts = [], [], []

@@ -61,6 +61,12 @@ class Run:
     def window(self) -> int:
         return int(self.info["window"])
 
+    @property
+    def trained_actions(self) -> list[str]:
+        """The actions the run had training windows of (all of them for runs that predate the record)."""
+        frames = self.info.get("action_frames")
+        return list(self.actions) if frames is None else [a for a in self.actions if a in frames]
+
     def action_frames(self, action: str) -> int:
         """The frames of one generated window of `action` that training fitted (``run_files.action_frames``).
 

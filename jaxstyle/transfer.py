@@ -221,6 +221,9 @@ def generate(run: Run, action: str, style: Clip | None, n: int, seed: int,
     run.require("generator")
     if action not in run.actions:
         raise TransferError(f"unknown action {action!r}; this run knows: {', '.join(run.actions)}")
+    if action not in run.trained_actions:
+        raise TransferError(f"action {action!r} had no training windows in this run's split, so the generator "
+                            f"never learned it; it can generate: {', '.join(run.trained_actions)}")
     if frames is not None and frames < MIN_FRAMES:
         raise TransferError(f"{frames} frames ({frames / run.fps:.2f} s) asked for; at least {MIN_FRAMES} "
                             f"({MIN_FRAMES / run.fps:.2f} s) are needed")

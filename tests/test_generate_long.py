@@ -105,6 +105,13 @@ def test_too_few_windows_for_the_length_asked_is_an_error():
         transfer.chain_windows(first, np.zeros((1, 2, 32, skeleton.NUM_JOINTS, 3)), 200)
 
 
+def test_an_action_without_training_windows_is_refused(pretrained):
+    # the Xia label set names "trans" (transitions), but none of the 48 clips in ../shared/data is one
+    assert "trans" in pretrained.actions and "trans" not in pretrained.trained_actions
+    with pytest.raises(transfer.TransferError, match="action 'trans' had no training windows in this run's split"):
+        transfer.generate(pretrained, "trans", None, 1, 0)
+
+
 def test_a_motion_too_short_is_refused(pretrained):
     with pytest.raises(transfer.TransferError, match=r"4 frames \(0.13 s\) asked for; at least 8"):
         transfer.generate(pretrained, "walk", None, 1, 0, frames=4)
