@@ -285,7 +285,7 @@ def long_motions(run: Run, action: str, n: int, seed: int, frames: int,
 # -- longer motions from generator windows ---------------------------------------------------
 # Each further window is one of CANDIDATES draws of the generator, entered at one of its first
 # frames (up to max_entry(window) frames in, so that it can join the motion at the phase the motion
-# is in: a punch drawn mid-strike need not be faded into a guard). Each draw and entry is turned and
+# is in). Each draw and entry is turned and
 # moved on the ground so that its first SEAM_OVERLAP frames lie as close as they can on the
 # motion's last SEAM_OVERLAP frames (so the root path goes on from where it was, never back to the
 # origin), then cross-faded in over those frames; the one kept is the one whose seam is smoothest
