@@ -23,15 +23,6 @@ sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
 from jaxstyle import inference, transfer  # noqa: E402
 
 
-def near_seams(seams: list[list[int]], frames: int, overlap: int) -> np.ndarray:
-    """[n, frames - 1] whether the step from frame i to i + 1 lies within 2 frames of a cross-fade."""
-    near = np.zeros((len(seams), frames - 1), bool)
-    for row, starts in zip(near, seams):
-        for start in starts:
-            row[max(0, start - 2):start + overlap + 2] = True
-    return near
-
-
 def speed(motion: np.ndarray) -> np.ndarray:
     return np.linalg.norm(np.diff(motion, axis=1), axis=-1)
 
@@ -50,11 +41,10 @@ def main():
           f"{'single-window p99':>17s} {'ratio':>5s}")
     for action in run.trained_actions:
         window = run.action_frames(action)
-        overlap = transfer.seam_overlap(window)
         seam_speeds, rest_speeds, counts = [], [], []
         for seed in range(args.seeds):
             motion, seams = transfer.long_motions(run, action, args.n, seed, frames)
-            near = near_seams(seams, frames, overlap)
+            near = transfer.near_seams(seams, frames, window)
             seam_speeds.append(speed(motion)[near])
             rest_speeds.append(speed(motion)[~near])
             counts += [len(s) for s in seams]

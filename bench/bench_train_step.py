@@ -38,17 +38,19 @@ def _batch(batch: int, frames: int, rng: np.random.Generator) -> dict:
             "action": (np.arange(batch) % 2 + np.arange(batch) // 4 * 2 % 6).astype(np.int32)}
 
 
-def measure(branch: str, batch: int, frames: int, repeats: int) -> tuple[float, float]:
-    """(compile seconds, samples per second) of one branch's jitted step."""
+def _step_and_inputs(branch: str, batch: int, frames: int):
+    """(jitted step, params, opt_state, batch, key) of one branch at the paper's sizes but `batch`, `frames`."""
     config = base_config()
     config.data.window = frames
-    model_cfg = ModelConfig.from_config(config)
-    graphdef, params = state.create(branch, model_cfg, 0)
+    graphdef, params = state.create(branch, ModelConfig.from_config(config), 0)
     tx = make_optimizer(1e-3, 1.0)
     step = make_train_step(branch, graphdef, tx, LossConfig.from_config(config))
-    opt_state = tx.init(params)
-    data = _batch(batch, frames, np.random.default_rng(0))
-    key = jax.random.key(0)
+    return step, params, tx.init(params), _batch(batch, frames, np.random.default_rng(0)), jax.random.key(0)
+
+
+def measure(branch: str, batch: int, frames: int, repeats: int) -> tuple[float, float]:
+    """(compile seconds, samples per second) of one branch's jitted step."""
+    step, params, opt_state, data, key = _step_and_inputs(branch, batch, frames)
     t0 = time.perf_counter()
     compiled = step.lower(params, opt_state, data, key).compile()
     compile_s = time.perf_counter() - t0
@@ -64,15 +66,10 @@ def measure(branch: str, batch: int, frames: int, repeats: int) -> tuple[float, 
 
 def _placed_step(branch: str, batch: int, frames: int, devices: list):
     """[compiled step, params, opt_state, batch, key] of one branch with the batch split over `devices`."""
-    config = base_config()
-    config.data.window = frames
-    graphdef, params = state.create(branch, ModelConfig.from_config(config), 0)
-    tx = make_optimizer(1e-3, 1.0)
-    step = make_train_step(branch, graphdef, tx, LossConfig.from_config(config))
+    step, params, opt_state, data, key = _step_and_inputs(branch, batch, frames)
     mesh = sharding.make_mesh(devices)
-    params, opt_state = sharding.replicate((params, tx.init(params)), mesh)
-    data = sharding.shard_batch(_batch(batch, frames, np.random.default_rng(0)), mesh)
-    key = jax.random.key(0)
+    params, opt_state = sharding.replicate((params, opt_state), mesh)
+    data = sharding.shard_batch(data, mesh)
     return [step.lower(params, opt_state, data, key).compile(), params, opt_state, data, key]
 
 

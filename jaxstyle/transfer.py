@@ -376,6 +376,20 @@ def chain_windows(first: np.ndarray, candidates: np.ndarray, frames: int) -> tup
     return motion[:frames], seams
 
 
+
+def near_seams(seams: list[list[int]], frames: int, window: int, margin: int = 2) -> np.ndarray:
+    """[n, frames - 1] whether the step from frame i to i + 1 lies within `margin` frames of a cross-fade.
+
+    `seams` per motion as ``chain_windows`` returns them, for windows of `window` frames.
+    """
+    overlap = seam_overlap(window)
+    near = np.zeros((len(seams), frames - 1), bool)
+    for row, starts in zip(near, seams):
+        for start in starts:
+            row[max(0, start - margin):start + overlap + margin] = True
+    return near
+
+
 def to_bvh(template: bvh.Motion, joints: list[int], points: np.ndarray, targets: np.ndarray,
            fps: float, init_rotations: np.ndarray | None = None, *, steps: int = IK_STEPS,
            height: float | None = None, weights: np.ndarray | None = None) -> bvh.Motion:

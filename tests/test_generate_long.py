@@ -14,16 +14,6 @@ def pretrained():
     return inference.load_pretrained()
 
 
-def _near_seams(seams: list[list[int]], frames: int, window: int) -> np.ndarray:
-    """[n, frames - 1] whether the step from frame i to i + 1 lies within 2 frames of a cross-fade."""
-    overlap = transfer.seam_overlap(window)
-    near = np.zeros((len(seams), frames - 1), bool)
-    for row, starts in zip(near, seams):
-        for start in starts:
-            row[max(0, start - 2):start + overlap + 2] = True
-    return near
-
-
 def _speed(motion: np.ndarray) -> np.ndarray:
     return np.linalg.norm(np.diff(motion, axis=1), axis=-1)  # [n, frames - 1, J]
 
@@ -58,7 +48,7 @@ def test_a_long_walk_has_the_asked_length_and_no_faster_seams(pretrained):
     assert motion.shape == (2, frames, skeleton.NUM_JOINTS, 3) and np.isfinite(motion).all()
     again, seams = transfer.long_motions(pretrained, "walk", 2, 0, frames)
     np.testing.assert_allclose(again, motion, rtol=1e-6)
-    near = _near_seams(seams, frames, pretrained.window)
+    near = transfer.near_seams(seams, frames, pretrained.window)
     assert near.sum() >= 10 * 9 and (~near).sum() >= 10 * 9
     seam, rest = np.percentile(_speed(motion)[near], 99), np.percentile(_speed(motion)[~near], 99)
     assert seam <= rest, f"99th percentile of the joint speed: {seam:.3f} near seams, {rest:.3f} elsewhere"
@@ -81,7 +71,7 @@ def test_a_punch_uses_only_the_frames_its_training_windows_had_and_chains_withou
     one = transfer.generate(pretrained, "punch", None, 16, 1)
     assert one.shape == (16, frames, skeleton.NUM_JOINTS, 3) and np.isfinite(one).all()
     motion, seams = transfer.long_motions(pretrained, "punch", 2, 0, int(round(SECONDS * pretrained.fps)))
-    seam = np.percentile(_speed(motion)[_near_seams(seams, motion.shape[1], frames)], 99)
+    seam = np.percentile(_speed(motion)[transfer.near_seams(seams, motion.shape[1], frames)], 99)
     alone = np.percentile(_speed(one), 99)
     assert seam <= alone, f"99th percentile of the joint speed: {seam:.3f} near seams, {alone:.3f} in single windows"
 
