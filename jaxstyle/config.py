@@ -48,6 +48,7 @@ def base_config() -> ml_collections.ConfigDict:
     c.model.injection = "adain"  # "residual": TADA/SADA edit the content's statistics instead of replacing them
     c.model.output_residual = False  # the stylizer outputs content + a learned change (CF carries the content)
     c.model.style_source = "reference"  # "label": a learned code per style label (the supervised bound)
+    c.model.style_pool = "joint"  # "global": one D-vector per reference (SF over frames and joints), decoded per joint
 
     c.loss = ml_collections.ConfigDict()
     c.loss.temperature = 0.8     # tau of both supervised contrastive losses
@@ -60,6 +61,7 @@ def base_config() -> ml_collections.ConfigDict:
     c.loss.style_cycle = 0.0     # not in the paper: style code of the restyled window vs the reference's code
     c.loss.file_units = 0.0      # not in the paper: 1 = stylizer position errors weighed as in file units
     c.loss.foot_contact = 0.0    # not in the paper: restyled feet stay planted where the content's are
+    c.loss.action_adversary = 0.0  # not in the paper: an action classifier on the style code, its gradient reversed
     c.loss.root_path = 0.0       # not in the paper: weight of the root's summed-up path error (data.representation="velocity")
     c.loss.velocity = 1.0        # weight of the velocity term inside both reconstruction losses
     c.loss.gen_recon = 1.0       # generator reconstruction

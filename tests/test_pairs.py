@@ -3,6 +3,7 @@
 import jax
 import jax.numpy as jnp
 import numpy as np
+import optax
 import pytest
 
 from jaxstyle import data
@@ -197,10 +198,69 @@ def test_training_with_the_restyle_losses_logs_their_terms(tmp_path):
     config = tiny_config(tmp_path / "cache", **{"loss.pair": 1.0, "loss.style_cycle": 1.0, "loss.style_swap": 1.0,
                                                 "loss.file_units": 1.0, "model.output_residual": True,
                                                 "model.injection": "residual", "train.generator": False,
-                                                "loss.foot_contact": 1.0})
+                                                "loss.foot_contact": 1.0, "loss.action_adversary": 0.5,
+                                                "model.style_pool": "global"})
     train(config, tmp_path / "run")
     records = [json.loads(line) for line in (tmp_path / "run" / "metrics.jsonl").read_text().splitlines()]
     logged = [r for r in records if "stylizer/pair" in r]
     assert logged and all(np.isfinite(r["stylizer/pair"]) and r["stylizer/pair"] > 0 for r in logged)
     assert all("stylizer/style_cycle" in r for r in logged)
     assert all(np.isfinite(r["stylizer/foot_contact"]) and r["stylizer/foot_contact"] >= 0 for r in logged)
+    assert all(np.isfinite(r["stylizer/action_adversary"]) and r["stylizer/action_adversary"] > 0 for r in logged)
+
+
+def test_gradient_reversal_is_the_identity_with_a_negated_gradient():
+    from jaxstyle.nn import gradient_reversal
+    x = jnp.asarray([0.5, -2.0, 3.0])
+    np.testing.assert_array_equal(gradient_reversal(x), x)
+    g = jax.grad(lambda v: jnp.sum(jnp.sin(gradient_reversal(v) * 2.0)))(x)
+    np.testing.assert_allclose(g, -2.0 * np.cos(2.0 * np.asarray(x)), rtol=1e-6)
+
+
+def test_global_style_code_depends_only_on_the_pooled_features():
+    cfg = ModelConfig(frames=8, dim=16, depth=1, heads=2, latent_dim=8, style_pool="global")
+    graphdef, params = state.create("stylizer", cfg, 0)
+    from flax import nnx
+    model = nnx.merge(graphdef, params)
+    sf = jnp.asarray(np.random.default_rng(0).normal(size=(4, 8, 21, 16)), jnp.float32)
+    code = model.style_code(sf, None)
+    assert code.shape == (4, 21, 16)
+    # Features moved between joints and frames with the same mean give the same code ...
+    np.testing.assert_allclose(model.style_code(sf[:, ::-1, ::-1], None), code, atol=1e-5)
+    # ... and the code still differs from joint to joint (a learned decoding per joint).
+    assert float(jnp.abs(code[:, 0] - code[:, 1]).mean()) > 1e-3
+    with pytest.raises(ValueError, match="style_pool"):
+        ModelConfig(style_pool="frames")
+
+
+def test_action_adversary_learns_the_action_and_the_extractor_hides_it():
+    cfg = ModelConfig(frames=8, dim=16, depth=1, heads=2, latent_dim=8, action_adversary=True)
+    graphdef, params = state.create("stylizer", cfg, 0)
+    from flax import nnx
+    batch = _batch()
+    x, m = batch["motion"], batch["mask"]
+    loss_cfg = LossConfig(recon=0.0, style_con=0.0, content_con=0.0, action_adversary=0.5)
+    total, terms = stylizer_loss(graphdef, params, batch, jax.random.key(0), loss_cfg)
+    model = nnx.merge(graphdef, params)
+    logits = model.action_logits(model.style_code(model.style_features(x, m), m))
+    expected = -np.mean(jax.nn.log_softmax(logits)[np.arange(8), np.asarray(batch["action"])])
+    np.testing.assert_allclose(float(terms["action_adversary"]), expected, rtol=1e-5)
+    np.testing.assert_allclose(float(total), 0.5 * expected, rtol=1e-5)
+
+    def plain(p):  # the same classifier loss without the reversal
+        mdl = nnx.merge(graphdef, p)
+        code = mdl.style_code(mdl.style_features(x, m), m)
+        adv = mdl.action_adversary
+        out = adv.fc2(jax.nn.gelu(adv.fc1(code.reshape(8, -1))))
+        return 0.5 * jnp.mean(optax.softmax_cross_entropy_with_integer_labels(out, batch["action"]))
+
+    reversed_ = jax.grad(lambda p: stylizer_loss(graphdef, p, batch, jax.random.key(0), loss_cfg)[0])(params)
+    straight = jax.grad(plain)(params)
+    # The classifier descends the loss; the style extractor climbs it.
+    np.testing.assert_allclose(reversed_["action_adversary"]["fc1"]["kernel"][...],
+                               straight["action_adversary"]["fc1"]["kernel"][...], rtol=1e-4, atol=1e-7)
+    ext_r = jax.tree.leaves(reversed_["style_extractor"])
+    ext_s = jax.tree.leaves(straight["style_extractor"])
+    assert max(float(jnp.abs(s).max()) for s in ext_s) > 0
+    for r, s in zip(ext_r, ext_s):
+        np.testing.assert_allclose(r, -s, rtol=1e-4, atol=1e-7)

@@ -8,6 +8,7 @@ from typing import Any
 BLOCK_SETS = ("both", "spatial", "temporal")
 STYLE_SOURCES = ("reference", "label")
 INJECTIONS = ("adain", "residual")
+STYLE_POOLS = ("joint", "global")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -31,6 +32,8 @@ class ModelConfig:
     style_source: str = "reference"
     injection: str = "adain"
     output_residual: bool = False
+    style_pool: str = "joint"
+    action_adversary: bool = False
 
     def __post_init__(self):
         if self.style_source not in STYLE_SOURCES:
@@ -38,6 +41,8 @@ class ModelConfig:
                              f"got {self.style_source!r}")
         if self.injection not in INJECTIONS:
             raise ValueError(f"model.injection must be one of {', '.join(INJECTIONS)}, got {self.injection!r}")
+        if self.style_pool not in STYLE_POOLS:
+            raise ValueError(f"model.style_pool must be one of {', '.join(STYLE_POOLS)}, got {self.style_pool!r}")
         if self.blocks not in BLOCK_SETS:
             raise ValueError(f"model.blocks must be one of {', '.join(BLOCK_SETS)}, got {self.blocks!r}")
         if self.dim % self.heads:
@@ -55,7 +60,9 @@ class ModelConfig:
 
     @classmethod
     def from_config(cls, config: Any) -> "ModelConfig":
-        """From a training config: its `model` section and the data window length."""
-        fields = {f.name for f in dataclasses.fields(cls)}
+        """From a training config: its `model` section, the data window length, and whether
+        loss.action_adversary asks for the adversarial action classifier."""
+        fields = {f.name for f in dataclasses.fields(cls)} - {"action_adversary"}
         values = {k: config.model[k] for k in config.model.keys() if k in fields}
-        return cls(frames=int(config.data.window), **values)
+        adversary = float(config.loss.get("action_adversary", 0.0)) > 0
+        return cls(frames=int(config.data.window), action_adversary=adversary, **values)

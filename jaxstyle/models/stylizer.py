@@ -11,6 +11,7 @@ from jaxstyle.models.content_extractor import ContentExtractor
 from jaxstyle.models.pooling import pool, pool_time
 from jaxstyle.models.style_extractor import StyleExtractor
 from jaxstyle.models.style_injector import StyleInjector
+from jaxstyle.nn import gradient_reversal
 
 
 class ProjectionHead(nnx.Module):
@@ -22,6 +23,19 @@ class ProjectionHead(nnx.Module):
 
     def __call__(self, x: jax.Array) -> jax.Array:
         return self.fc2(jax.nn.gelu(self.fc1(x)))
+
+
+class ActionAdversary(nnx.Module):
+    """Style code [B, J, D] -> action logits [B, A] through a gradient reversal: the classifier learns to
+    read the action from the code while the style extractor learns to hide it (not in the paper)."""
+
+    def __init__(self, joints: int, dim: int, num_actions: int, *, rngs: nnx.Rngs):
+        self.fc1 = nnx.Linear(joints * dim, dim, rngs=rngs)
+        self.fc2 = nnx.Linear(dim, num_actions, rngs=rngs)
+
+    def __call__(self, code: jax.Array) -> jax.Array:
+        flat = gradient_reversal(code).reshape(code.shape[0], -1)
+        return self.fc2(jax.nn.gelu(self.fc1(flat)))
 
 
 class Stylizer(nnx.Module):
@@ -39,6 +53,12 @@ class Stylizer(nnx.Module):
         # code (the supervised bound of the tables: content + target style label -> result).
         self.style_table = (nnx.Param(0.02 * jax.random.normal(rngs.params(), (cfg.num_styles, cfg.joints, cfg.dim)))
                             if cfg.style_source == "label" else None)
+        # style_pool "global": the code is one D-vector per reference, decoded to [J, D] by a linear map
+        # (a narrower path than the paper's per-joint average of SF).
+        self.style_decoder = (nnx.Linear(cfg.dim, cfg.joints * cfg.dim, rngs=rngs)
+                              if cfg.style_pool == "global" else None)
+        self.action_adversary = (ActionAdversary(cfg.joints, cfg.dim, cfg.num_actions, rngs=rngs)
+                                 if cfg.action_adversary else None)
 
     @property
     def label_conditioned(self) -> bool:
@@ -65,10 +85,16 @@ class Stylizer(nnx.Module):
         """The learned part [B, T, J, D] of CF (without the carried content of output_residual)."""
         return cf[..., :-3] if self.output_residual else cf
 
-    @staticmethod
-    def style_code(sf: jax.Array, mask: jax.Array | None = None) -> jax.Array:
-        """The per-joint style code [B, J, D]: SF averaged over the reference's valid frames."""
-        return pool_time(sf, mask)
+    def style_code(self, sf: jax.Array, mask: jax.Array | None = None) -> jax.Array:
+        """The style code [B, J, D]: SF averaged over the reference's valid frames (the paper), or with
+        model.style_pool "global" over frames and joints, then decoded per joint."""
+        if self.style_decoder is None:
+            return pool_time(sf, mask)
+        return self.style_decoder(pool(sf, mask)).reshape(sf.shape[0], sf.shape[2], sf.shape[3])
+
+    def action_logits(self, code: jax.Array) -> jax.Array:
+        """The adversary's action logits [B, A] of style codes [B, J, D] (with loss.action_adversary)."""
+        return self.action_adversary(code)
 
     @staticmethod
     def pooled(features: jax.Array, mask: jax.Array | None = None) -> jax.Array:
