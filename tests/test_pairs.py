@@ -240,27 +240,24 @@ def test_action_adversary_learns_the_action_and_the_extractor_hides_it():
     batch = _batch()
     x, m = batch["motion"], batch["mask"]
     loss_cfg = LossConfig(recon=0.0, style_con=0.0, content_con=0.0, action_adversary=0.5)
-    total, terms = stylizer_loss(graphdef, params, batch, jax.random.key(0), loss_cfg)
+    total, terms = jax.jit(stylizer_loss, static_argnums=(0, 4))(graphdef, params, batch, jax.random.key(0), loss_cfg)
     model = nnx.merge(graphdef, params)
-    logits = model.action_logits(model.style_code(model.style_features(x, m), m))
+    code = jax.jit(lambda v, k: model.style_code(model.style_features(v, k), k))(x, m)
+    logits = model.action_logits(code)
     expected = -np.mean(jax.nn.log_softmax(logits)[np.arange(8), np.asarray(batch["action"])])
     np.testing.assert_allclose(float(terms["action_adversary"]), expected, rtol=1e-5)
     np.testing.assert_allclose(float(total), 0.5 * expected, rtol=1e-5)
 
-    def plain(p):  # the same classifier loss without the reversal
-        mdl = nnx.merge(graphdef, p)
-        code = mdl.style_code(mdl.style_features(x, m), m)
-        adv = mdl.action_adversary
-        out = adv.fc2(jax.nn.gelu(adv.fc1(code.reshape(8, -1))))
-        return 0.5 * jnp.mean(optax.softmax_cross_entropy_with_integer_labels(out, batch["action"]))
+    # Gradients of the term with and without the reversal, at the code and at the classifier's weights.
+    adv_def, adv_params = nnx.split(model.action_adversary)
 
-    reversed_ = jax.grad(lambda p: stylizer_loss(graphdef, p, batch, jax.random.key(0), loss_cfg)[0])(params)
-    straight = jax.grad(plain)(params)
-    # The classifier descends the loss; the style extractor climbs it.
-    np.testing.assert_allclose(reversed_["action_adversary"]["fc1"]["kernel"][...],
-                               straight["action_adversary"]["fc1"]["kernel"][...], rtol=1e-4, atol=1e-7)
-    ext_r = jax.tree.leaves(reversed_["style_extractor"])
-    ext_s = jax.tree.leaves(straight["style_extractor"])
-    assert max(float(jnp.abs(s).max()) for s in ext_s) > 0
-    for r, s in zip(ext_r, ext_s):
-        np.testing.assert_allclose(r, -s, rtol=1e-4, atol=1e-7)
+    def term(c, p, reverse):
+        adv = nnx.merge(adv_def, p)
+        logits = adv(c) if reverse else adv.fc2(jax.nn.gelu(adv.fc1(c.reshape(c.shape[0], -1))))
+        return jnp.mean(optax.softmax_cross_entropy_with_integer_labels(logits, batch["action"]))
+
+    (code_r, params_r), (code_s, params_s) = (jax.grad(term, argnums=(0, 1))(code, adv_params, r) for r in (True, False))
+    assert float(jnp.abs(code_s).max()) > 0
+    np.testing.assert_allclose(code_r, -code_s, rtol=1e-5, atol=1e-8)  # the style extractor climbs the loss
+    for a, b in zip(jax.tree.leaves(params_r), jax.tree.leaves(params_s)):  # the classifier descends it
+        np.testing.assert_allclose(a, b, rtol=1e-5, atol=1e-8)
