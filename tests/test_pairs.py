@@ -207,6 +207,13 @@ def test_training_with_the_restyle_losses_logs_their_terms(tmp_path):
     assert all("stylizer/style_cycle" in r for r in logged)
     assert all(np.isfinite(r["stylizer/foot_contact"]) and r["stylizer/foot_contact"] >= 0 for r in logged)
     assert all(np.isfinite(r["stylizer/action_adversary"]) and r["stylizer/action_adversary"] > 0 for r in logged)
+    # the run loads back with its global style code and adversary, and restyles
+    from jaxstyle import inference
+    run = inference.load_run(tmp_path / "run")
+    x = np.random.default_rng(0).normal(size=(2, run.window) + run.mean.shape).astype(np.float32)
+    y = run.stylize(x, None, x[::-1], None)
+    assert y.shape == x.shape and np.isfinite(y).all()
+    assert run.style_code(x).shape == (2,) + run.mean.shape[:1] + (int(config.model.dim),)
 
 
 def test_gradient_reversal_is_the_identity_with_a_negated_gradient():
