@@ -61,6 +61,7 @@ def base_config() -> ml_collections.ConfigDict:
     c.loss.style_cycle = 0.0     # not in the paper: style code of the restyled window vs the reference's code
     c.loss.file_units = 0.0      # not in the paper: 1 = stylizer position errors weighed as in file units
     c.loss.foot_contact = 0.0    # not in the paper: restyled feet stay planted where the content's are
+    c.loss.style_consistency = 0.0  # not in the paper: two references of one style, other actions, give one result
     c.loss.action_adversary = 0.0  # not in the paper: an action classifier on the style code, its gradient reversed
     c.loss.root_path = 0.0       # not in the paper: weight of the root's summed-up path error (data.representation="velocity")
     c.loss.velocity = 1.0        # weight of the velocity term inside both reconstruction losses

@@ -134,7 +134,7 @@ def test_pair_term_is_the_restyled_window_against_its_valid_targets():
     cfg = ModelConfig(frames=8, dim=16, depth=1, heads=2, latent_dim=8)
     graphdef, params = state.create("stylizer", cfg, 0)
     batch = _batch()
-    loss_cfg = LossConfig(pair=1.0, style_cycle=1.0, velocity=0.0)
+    loss_cfg = LossConfig(pair=1.0, style_cycle=1.0, style_consistency=1.0, velocity=0.0)
     total, terms = stylizer_loss(graphdef, params, batch, jax.random.key(0), loss_cfg)
     from flax import nnx
     model = nnx.merge(graphdef, params)
@@ -144,6 +144,12 @@ def test_pair_term_is_the_restyled_window_against_its_valid_targets():
     valid = np.asarray(batch["target_valid"])
     expected = np.mean(np.square(np.asarray(restyled)[valid] - np.asarray(batch["target"])[valid]))
     np.testing.assert_allclose(float(terms["pair"]), expected, rtol=1e-5)
+    # the same content restyled with the code of the reference's style and the content's action
+    other = model.inject(model.content_features(x, m), code[np.asarray(partner_in_square(8))], m)
+    np.testing.assert_allclose(float(terms["style_consistency"]), np.mean(np.square(np.asarray(restyled - other))),
+                               rtol=1e-5)
+    assert np.asarray(batch["style"])[np.asarray(partner_in_square(8))].tolist() == \
+        np.asarray(batch["style"])[np.asarray(cross_partner(8))].tolist()
     cycled = model.style_code(model.style_features(restyled, m), m)
     np.testing.assert_allclose(float(terms["style_cycle"]),
                                np.mean(np.square(np.asarray(cycled) - np.asarray(code[np.asarray(cross_partner(8))]))),
@@ -199,6 +205,7 @@ def test_training_with_the_restyle_losses_logs_their_terms(tmp_path):
                                                 "loss.file_units": 1.0, "model.output_residual": True,
                                                 "model.injection": "residual", "train.generator": False,
                                                 "loss.foot_contact": 1.0, "loss.action_adversary": 0.5,
+                                                "loss.style_consistency": 1.0,
                                                 "model.style_pool": "global"})
     train(config, tmp_path / "run")
     records = [json.loads(line) for line in (tmp_path / "run" / "metrics.jsonl").read_text().splitlines()]
@@ -207,6 +214,7 @@ def test_training_with_the_restyle_losses_logs_their_terms(tmp_path):
     assert all("stylizer/style_cycle" in r for r in logged)
     assert all(np.isfinite(r["stylizer/foot_contact"]) and r["stylizer/foot_contact"] >= 0 for r in logged)
     assert all(np.isfinite(r["stylizer/action_adversary"]) and r["stylizer/action_adversary"] > 0 for r in logged)
+    assert all(np.isfinite(r["stylizer/style_consistency"]) and r["stylizer/style_consistency"] >= 0 for r in logged)
     # the run loads back with its global style code and adversary, and restyles
     from jaxstyle import inference
     run = inference.load_run(tmp_path / "run")

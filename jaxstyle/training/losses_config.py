@@ -23,6 +23,9 @@ class LossConfig:
     # action_adversary > 0: a classifier reads the action from the style code through a gradient
     # reversal; the style extractor is pushed, with this weight, to make it fail.
     action_adversary: float = 0.0
+    # style_consistency > 0: the content restyled with two references of one style and different
+    # actions must come out the same (a style-disentanglement term).
+    style_consistency: float = 0.0
     velocity: float = 1.0
     # With file_units > 0, the stylizer's position losses weigh each coordinate of the model's
     # representation by its standard deviation (scale, set from the data): errors count as in

@@ -75,9 +75,10 @@ def stylizer_loss(graphdef: nnx.GraphDef, params: nnx.State, batch: Batch, key: 
         logits = model.action_logits(code)
         terms["action_adversary"] = jnp.mean(optax.softmax_cross_entropy_with_integer_labels(logits, batch["action"]))
         total = total + cfg.action_adversary * terms["action_adversary"]
-    if cfg.pair or cfg.style_cycle or cfg.foot_contact:
+    restyle = ("pair", "style_cycle", "style_consistency", "foot_contact")
+    if any(getattr(cfg, t) for t in restyle):
         terms.update(_restyle_terms(model, batch, cf, code, cfg))
-        total = total + sum(getattr(cfg, t) * terms[t] for t in ("pair", "style_cycle", "foot_contact") if t in terms)
+        total = total + sum(getattr(cfg, t) * terms[t] for t in restyle if t in terms)
     if cfg.content_pre:
         partner = partner_in_square(x.shape[0])
         transferred = model.inject(cf, code[partner], m)
@@ -94,6 +95,9 @@ def _restyle_terms(model, batch: Batch, cf: jax.Array, code: jax.Array, cfg: Los
     (``batch["target"]``, where ``batch["target_valid"]``). style_cycle: the
     style code of the restyled window against the reference's code (held fixed),
     so the result must carry the reference's style as the style extractor sees it.
+    style_consistency: x restyled with the code of its square's other-style window
+    of its own action must equal x restyled with the reference's code: two clips of
+    one style and different actions give one result.
     foot_contact: the restyled window's feet stay still where the content's are
     planted (``batch["contacts"]``).
     """
@@ -108,6 +112,9 @@ def _restyle_terms(model, batch: Batch, cf: jax.Array, code: jax.Array, cfg: Los
     if cfg.style_cycle:
         cycled = model.style_code(model.style_features(restyled, m), m)
         terms["style_cycle"] = jnp.mean(jnp.square(cycled - jax.lax.stop_gradient(ref_code)))
+    if cfg.style_consistency:
+        other = model.inject(cf, code[partner_in_square(x.shape[0])], m)
+        terms["style_consistency"] = losses.reconstruction(restyled, other, m, 0.0, cfg.position_scale(x.shape[2]))
     if cfg.foot_contact:
         terms["foot_contact"] = losses.foot_skate(cfg.positions(restyled), batch["contacts"], m, skeleton.FOOT_JOINTS)
     return terms
