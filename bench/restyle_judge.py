@@ -1,6 +1,6 @@
 """Restyle neutral Xia clips with walk references of every other style; judge style and action by hand features.
 
-    python bench/restyle_judge.py --ckpt runs/disentangle [--ckpt runs/xia ...]
+    python bench/restyle_judge.py --ckpt runs/disentangle [--ckpt runs/xia ...] [--ckpt bundled]
 
 A stand-in for an outside judge that shares nothing with the project's
 networks: nearest-class-mean classifiers on hand-made posture, lean, bounce,
@@ -58,8 +58,11 @@ class Judge:
         return {name: int(np.bincount(self._classify(x, name)).argmax()) for name in self.centres}
 
 
+BUNDLED = "bundled"  # --ckpt bundled: the model that ships in jaxstyle/pretrained
+
+
 def judge_run(ckpt: str, data: pathlib.Path, judge: Judge | None):
-    run = inference.load_run(ckpt)
+    run = inference.load_pretrained(branches=("stylizer",)) if ckpt == BUNDLED else inference.load_run(ckpt)
     ds = inference.load_dataset(run)
     judge = judge or Judge(ds)
     files = {f.name: f for f in xia.index_files(data)}
@@ -88,7 +91,7 @@ def judge_run(ckpt: str, data: pathlib.Path, judge: Judge | None):
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--ckpt", action="append", required=True, help="run directory (repeatable)")
+    parser.add_argument("--ckpt", action="append", required=True, help="run directory, or 'bundled' for the shipped model (repeatable)")
     parser.add_argument("--data", default="../shared/data/xia")
     parser.add_argument("--verbose", action="store_true", help="print every restyled clip's verdict")
     args = parser.parse_args()
