@@ -2,10 +2,14 @@
 
     python bench/bench_train_step.py [--repeats 5] [--quick]
     XLA_FLAGS=--xla_force_host_platform_device_count=2 python bench/bench_train_step.py --devices
+    python bench/bench_train_step.py --threads
 
 ``--devices`` times each branch's step at the paper's sizes on one device and with
 the batch split over all devices (the data-parallel step of train.py), interleaved
 in one process; on a CPU, XLA_FLAGS makes the cores several devices.
+
+``--threads`` times one step of both branches one after the other and at once from
+two Python threads (each branch its own jitted program), alternating.
 
 Paper sizes: batch 20, 32 frames, 21 joints, D 64, L 2 (configs/xia.py). Then
 how throughput grows with the batch size (at 32 frames) and with the frames
@@ -17,6 +21,7 @@ import argparse
 import pathlib
 import statistics
 import sys
+import threading
 import time
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
@@ -93,14 +98,49 @@ def compare_devices(repeats: int) -> None:
               f"({many / one:.2f}x)", flush=True)
 
 
+def compare_threads(repeats: int) -> None:
+    """Seconds of one step of both branches: sequential against two threads at once, alternating."""
+    runs = {}
+    for branch in ("stylizer", "generator"):
+        step, params, opt_state, data, key = _step_and_inputs(branch, 20, 32)
+        runs[branch] = [step.lower(params, opt_state, data, key).compile(), params, opt_state, data, key]
+
+    def call(branch, r):
+        compiled, params, opt_state, data, key = runs[branch]
+        runs[branch][1], runs[branch][2], terms = compiled(params, opt_state, data, jax.random.fold_in(key, r))
+        jax.block_until_ready(terms)
+
+    times = {"sequential": [], "two threads": []}
+    for r in range(repeats + 1):
+        t = time.perf_counter()
+        for branch in runs:
+            call(branch, r)
+        sequential = time.perf_counter() - t
+        t = time.perf_counter()
+        threads = [threading.Thread(target=call, args=(branch, r)) for branch in runs]
+        for thread in threads:
+            thread.start()
+        for thread in threads:
+            thread.join()
+        if r:  # the first round is a warm-up
+            times["sequential"].append(sequential)
+            times["two threads"].append(time.perf_counter() - t)
+    seq, two = (statistics.median(times[k]) for k in ("sequential", "two threads"))
+    print(f"both branches, one step (batch 20, 32 frames): sequential {seq:.3f} s, two threads {two:.3f} s "
+          f"({seq / two:.2f}x)")
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--quick", action="store_true", help="paper sizes only")
     parser.add_argument("--devices", action="store_true", help="one device against all, at the paper's sizes")
+    parser.add_argument("--threads", action="store_true", help="both branches one after the other against at once")
     args = parser.parse_args()
     if args.devices:
         return compare_devices(args.repeats)
+    if args.threads:
+        return compare_threads(args.repeats)
     print(f"device: {jax.devices()[0].device_kind} x {jax.device_count()}")
     print(f"{'branch':10s} {'batch':>5s} {'frames':>6s} {'compile s':>9s} {'samples/s':>9s}")
     cases = [(20, 32)]
