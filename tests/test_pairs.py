@@ -246,6 +246,10 @@ def test_global_style_code_depends_only_on_the_pooled_features():
     assert float(jnp.abs(code[:, 0] - code[:, 1]).mean()) > 1e-3
     with pytest.raises(ValueError, match="style_pool"):
         ModelConfig(style_pool="frames")
+    with pytest.raises(ValueError, match="neither loss.action_adversary nor model.style_pool='global'"):
+        ModelConfig(style_source="label", style_pool="global")
+    with pytest.raises(ValueError, match="neither loss.action_adversary"):
+        ModelConfig(style_source="label", action_adversary=True)
 
 
 def test_action_adversary_learns_the_action_and_the_extractor_hides_it():

@@ -43,6 +43,10 @@ class ModelConfig:
             raise ValueError(f"model.injection must be one of {', '.join(INJECTIONS)}, got {self.injection!r}")
         if self.style_pool not in STYLE_POOLS:
             raise ValueError(f"model.style_pool must be one of {', '.join(STYLE_POOLS)}, got {self.style_pool!r}")
+        if self.style_source == "label" and (self.action_adversary or self.style_pool != "joint"):
+            raise ValueError("model.style_source='label' takes its code from the style label, so neither "
+                             "loss.action_adversary nor model.style_pool='global' (both act on a reference's "
+                             "code) applies; switch them off")
         if self.blocks not in BLOCK_SETS:
             raise ValueError(f"model.blocks must be one of {', '.join(BLOCK_SETS)}, got {self.blocks!r}")
         if self.dim % self.heads:

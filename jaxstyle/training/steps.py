@@ -71,7 +71,7 @@ def stylizer_loss(graphdef: nnx.GraphDef, params: nnx.State, batch: Batch, key: 
         swapped = model.inject(cf, code[same_style_partner(x.shape[0])], m)
         terms["style_swap"] = losses.reconstruction(swapped, x, m, cfg.velocity, scale, cfg.root_path)
         total = total + cfg.style_swap * terms["style_swap"]
-    if cfg.action_adversary and not model.label_conditioned:
+    if cfg.action_adversary:
         logits = model.action_logits(code)
         terms["action_adversary"] = jnp.mean(optax.softmax_cross_entropy_with_integer_labels(logits, batch["action"]))
         total = total + cfg.action_adversary * terms["action_adversary"]
