@@ -1,6 +1,7 @@
 """Restyle neutral Xia clips with walk references of every other style; judge style and action by hand features.
 
     python bench/restyle_judge.py --ckpt runs/disentangle [--ckpt runs/xia ...] [--ckpt bundled]
+    python bench/restyle_judge.py --ckpt bundled --strength 1 --strength 1.25 --strength 1.5
 
 A stand-in for an outside judge that shares nothing with the project's
 networks: nearest-class-mean classifiers on hand-made posture, lean, bounce,
@@ -61,7 +62,7 @@ class Judge:
 BUNDLED = "bundled"  # --ckpt bundled: the model that ships in jaxstyle/pretrained
 
 
-def judge_run(ckpt: str, data: pathlib.Path, judge: Judge | None):
+def judge_run(ckpt: str, data: pathlib.Path, judge: Judge | None, strength: float = 1.0):
     run = inference.load_pretrained(branches=("stylizer",)) if ckpt == BUNDLED else inference.load_run(ckpt)
     ds = inference.load_dataset(run)
     judge = judge or Judge(ds)
@@ -76,7 +77,7 @@ def judge_run(ckpt: str, data: pathlib.Path, judge: Judge | None):
         for style, ref_name in refs.items():
             if style == "neutral":
                 continue
-            _, views = transfer.stylize(run, content, transfer.load_clip(data / ref_name))
+            _, views = transfer.stylize(run, content, transfer.load_clip(data / ref_name), strength)
             got, base = judge.clip_votes(views["result"]), judge.clip_votes(views["content"])
             target = run.styles.index(style)
             kept += got["action"] == action
@@ -93,16 +94,20 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--ckpt", action="append", required=True, help="run directory, or 'bundled' for the shipped model (repeatable)")
     parser.add_argument("--data", default="../shared/data/xia")
+    parser.add_argument("--strength", type=float, action="append", default=None,
+                        help="transfer strength (repeatable: every run at every strength; default 1)")
     parser.add_argument("--verbose", action="store_true", help="print every restyled clip's verdict")
     args = parser.parse_args()
     judge = None
     summary = []
     for ckpt in args.ckpt:
-        judge, rows, counts = judge_run(ckpt, pathlib.Path(args.data), judge)
-        if args.verbose:
-            print(ckpt)
-            print("\n".join(rows))
-        summary.append((ckpt, counts))
+        for strength in args.strength or [1.0]:
+            name = ckpt if args.strength is None else f"{ckpt} at strength {strength:g}"
+            judge, rows, counts = judge_run(ckpt, pathlib.Path(args.data), judge, strength)
+            if args.verbose:
+                print(name)
+                print("\n".join(rows))
+            summary.append((name, counts))
     print(f"judge accuracy on the real windows it was fit on: style {judge.train_accuracy['style']:.2f}, "
           f"action {judge.train_accuracy['action']:.2f}")
     print(f"{'run':36s} {'reference style':>16s} {'content action':>15s}")

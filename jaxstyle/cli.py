@@ -59,6 +59,9 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--style", required=True, help="style reference BVH")
     s.add_argument("--out", required=True, help="output BVH path (the .npy and renders go beside it)")
     s.add_argument("--content-map", default=None, help="JSON joint map for the content's skeleton")
+    s.add_argument("--strength", type=float, default=1.0,
+                   help="how far to move from the content's own style (0) to the reference's (1, default); "
+                        "above 1 exaggerates the difference")
     s.add_argument("--no-plant", action="store_true",
                    help="do not hold the feet still where the content's feet are planted")
 
@@ -156,19 +159,24 @@ def _ik_steps(args) -> int:
 
 
 def _stylize(args) -> None:
-    from jaxstyle import contacts, transfer
+    from jaxstyle import contacts, inference, transfer
     out = pathlib.Path(args.out)
     if out.suffix.lower() != ".bvh":
         raise _UsageError(f"--out {out}: give a file name ending in .bvh (the .npy and renders go beside it)")
     if out.is_dir():
         raise _UsageError(f"--out {out}: is a directory; give a file name ending in .bvh")
     steps = _ik_steps(args)
+    try:
+        strength = inference.check_strength(args.strength)
+    except ValueError as e:
+        raise _UsageError(f"--{e}") from None
     content = transfer.load_clip(args.content, _joint_map(args.content_map))
     style = transfer.load_clip(args.style, _joint_map(args.style_map))
     run = _load_run(args, ("stylizer",))
     print(f"{_describe(run)}: {content.path} ({content.motion.num_frames} frames, "
-          f"{content.fps:.0f} fps) in the style of {style.path}")
-    positions, views = transfer.stylize(run, content, style)
+          f"{content.fps:.0f} fps) in the style of {style.path}"
+          + ("" if strength == 1.0 else f" at strength {strength:g}"))
+    positions, views = transfer.stylize(run, content, style, strength)
     restyled = transfer.restyled_bvh(content, positions, steps=steps, plant=not args.no_plant)
     with _staging(out.parent) as tmp:
         bvh.write(tmp / out.name, restyled.motion)

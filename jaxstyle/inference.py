@@ -165,6 +165,23 @@ class Run:
         return np.asarray(sf), np.asarray(cf)
 
 
+def check_strength(strength: float) -> float:
+    """A transfer strength as a float, or a ValueError naming it when it is not a finite number >= 0."""
+    try:
+        value = float(strength)
+    except (TypeError, ValueError):
+        raise ValueError(f"strength {strength!r}: give a number (1 is the reference's style)") from None
+    if not np.isfinite(value) or value < 0:
+        raise ValueError(f"strength {strength!r}: give a finite number >= 0 (0 keeps the content's own "
+                         "style, 1 is the reference's, above 1 exaggerates it)")
+    return value
+
+
+def strengthened(own: np.ndarray, reference: np.ndarray, strength: float) -> np.ndarray:
+    """The style code `strength` of the way from the content's own code to the reference's (past it above 1)."""
+    return (own + strength * (reference - own)).astype(reference.dtype)
+
+
 # Rows per batch of ``chunked``.
 CHUNK = batching.BATCH
 

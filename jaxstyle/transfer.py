@@ -29,7 +29,7 @@ import numpy as np
 
 from jaxstyle import bvh, contacts, kinematics, quat, retarget, skeleton
 from jaxstyle.data import preprocess
-from jaxstyle.inference import Run, chunked
+from jaxstyle.inference import Run, check_strength, chunked, strengthened
 
 # Clips shorter than this many frames at the run's frame rate are refused.
 MIN_FRAMES = 8
@@ -188,16 +188,22 @@ def stylize_positions(run: Run, positions: np.ndarray, code: np.ndarray) -> np.n
     return blend(out, lengths, starts, frames)
 
 
-def stylize(run: Run, content: Clip, style: Clip) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+def stylize(run: Run, content: Clip, style: Clip, strength: float = 1.0) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """The content clip in the reference's style: model-joint positions [F, 21, 3] on the content's frames.
 
-    Also returns the model-frame views (content, reference, result at the
-    run's frame rate, in the content's units) for rendering.
+    `strength` moves the style code from the content's own (0) to the
+    reference's (1, the paper's transfer) and past it (above 1: the
+    difference between the two styles exaggerated). Also returns the
+    model-frame views (content, reference, result at the run's frame rate,
+    in the content's units) for rendering.
     """
     run.require("stylizer")
+    strength = check_strength(strength)
     size = training_size(run)
     frame = model_frame(run, content, size)
     code = reference_code(run, style, size)
+    if strength != 1.0:
+        code = strengthened(reference_code(run, content, size), code, strength)
     model_content = frame.to_model(content.positions)
     model_result = stylize_positions(run, model_content, code)
     result = frame.from_model(model_result)

@@ -16,6 +16,7 @@ from conftest import REPO
 from jaxstyle.evaluation import config as eval_config_lib
 from jaxstyle.evaluation import evaluators, graph, metrics, protocol, report, runner, statistics
 from jaxstyle import inference, skeleton
+from jaxstyle.data import cache as cache_lib
 from jaxstyle.training.loop import train
 from jaxstyle.training.run_files import RunError
 from tiny import tiny_config
@@ -470,3 +471,31 @@ def test_deduplicated_transfer_equals_stylizing_every_pair(tiny_run):
     direct = run.stylize(ctx.motion(content), ds.mask[content], ctx.motion(ref), ds.mask[ref])
     assert fast.shape == direct.shape == (len(content), *ds.windows.shape[1:])
     np.testing.assert_allclose(fast, direct, rtol=1e-4, atol=1e-5)
+
+
+def test_transfer_strength_blends_each_contents_own_code_with_the_references(tiny_run):
+    workdir, cache = tiny_run
+    run = inference.load_run(workdir)
+    ds = inference.load_dataset(run, str(cache))
+    content, ref, _ = protocol.transfer_pairs(ds, np.random.default_rng(3), 8)
+    motion = lambda idx: ds.normalize(ds.windows[idx])  # noqa: E731
+    own = run.style_code(motion(content), ds.mask[content])
+    code = run.style_code(motion(ref), ds.mask[ref])
+    cfg = _tiny_eval_config()
+    for strength in (0.0, 1.0, 1.5):
+        cfg.strength = strength
+        got = protocol._stylize(protocol.Context(run, ds, {}, cfg), content, ref)
+        want = run.inject(motion(content), own + strength * (code - own), ds.mask[content])
+        np.testing.assert_allclose(got, want, rtol=1e-4, atol=1e-5)
+    cfg.strength = -1.0
+    with pytest.raises(ValueError, match="eval config strength -1.0: give a finite number >= 0"):
+        runner.evaluate(workdir, cfg, cache_dir=str(cache), progress=False, write=False)
+
+
+def test_the_default_strength_keeps_the_settings_key_of_earlier_metrics():
+    cfg = eval_config_lib.eval_config()
+    before = json.loads(cfg.to_json_best_effort())
+    del before["strength"]  # the settings as they were before the strength existed
+    assert runner.eval_settings_key(cfg) == cache_lib.key_of(before)
+    cfg.strength = 1.25
+    assert runner.eval_settings_key(cfg) != cache_lib.key_of(before)

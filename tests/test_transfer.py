@@ -233,6 +233,44 @@ def test_stylize_writes_bvh_npy_and_render_on_the_content_skeleton(tiny_run, cli
     assert sorted(p.name for p in out.parent.iterdir() if p.name.startswith(".")) == []  # no staging left
 
 
+def test_strength_moves_the_code_from_the_contents_own_to_the_references(tiny_run, clips):
+    from jaxstyle import inference
+    run = inference.load_run(tiny_run)
+    content, style = transfer.load_clip(clips["neutral"]), transfer.load_clip(clips["angry"])
+    size = transfer.training_size(run)
+    frame = transfer.model_frame(run, content, size)
+    own, ref = transfer.reference_code(run, content, size), transfer.reference_code(run, style, size)
+    assert not np.allclose(own, ref)
+    default, _ = transfer.stylize(run, content, style)
+    np.testing.assert_array_equal(transfer.stylize(run, content, style, 1.0)[0], default)
+    results = {}
+    for strength in (0.0, 0.5, 1.5):
+        results[strength], _ = transfer.stylize(run, content, style, strength)
+        code = (own + strength * (ref - own)).astype(np.float32)
+        expected = frame.from_model(transfer.stylize_positions(run, frame.to_model(content.positions), code))
+        np.testing.assert_allclose(results[strength], expected, rtol=1e-5, atol=1e-6)
+    assert not np.allclose(results[0.5], default) and not np.allclose(results[1.5], default)
+    for bad in (-0.5, float("nan"), float("inf"), "strong"):
+        with pytest.raises(ValueError, match="strength"):
+            transfer.stylize(run, content, style, bad)
+
+
+def test_stylize_strength_on_the_command_line(tiny_run, clips, tmp_path, cli):
+    out = tmp_path / "s" / "half.bvh"
+    proc = cli("stylize", "--ckpt", tiny_run, "--content", clips["neutral"], "--style", clips["angry"],
+               "--out", out, "--strength", 0.5, "--ik-steps", 5)
+    assert proc.returncode == 0, proc.stderr
+    assert "at strength 0.5" in proc.stdout and out.is_file()
+    from jaxstyle import inference
+    pair = transfer.load_clip(clips["neutral"]), transfer.load_clip(clips["angry"])
+    expected, _ = transfer.stylize(inference.load_run(tiny_run), *pair, 0.5)
+    np.testing.assert_allclose(np.load(out.with_suffix(".npy")), expected, rtol=1e-5, atol=1e-5)
+    proc = cli("stylize", "--ckpt", tiny_run, "--content", clips["neutral"], "--style", clips["angry"],
+               "--out", tmp_path / "bad" / "x.bvh", "--strength", -1)
+    assert proc.returncode == 2 and "--strength -1.0: give a finite number >= 0" in proc.stderr, proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1 and not (tmp_path / "bad").exists()
+
+
 def test_generate_writes_n_different_motions(tiny_run, clips, tmp_path, cli):
     proc = cli("generate", "--ckpt", tiny_run, "--action", "run", "--style", clips["angry"], "--n", 3,
                 "--out", tmp_path / "gen", "--ik-steps", 100)

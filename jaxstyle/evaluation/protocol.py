@@ -37,7 +37,7 @@ import numpy as np
 from jaxstyle.data import MotionDataset
 from jaxstyle.evaluation import metrics
 from jaxstyle.evaluation.evaluators import Evaluator
-from jaxstyle.inference import Run, chunked
+from jaxstyle.inference import Run, check_strength, chunked, strengthened
 
 @dataclasses.dataclass
 class Context:
@@ -70,7 +70,20 @@ def _stylize(ctx: Context, content_idx: np.ndarray, ref_idx: np.ndarray) -> np.n
     refs, r_of = np.unique(ref_idx, return_inverse=True)
     code = chunked(run.style_code, ctx.motion(refs), ds.mask[refs], ds.style[refs])
     cf = chunked(run.content_features, ctx.motion(contents), ds.mask[contents])
-    return chunked(lambda c, r, m: run.inject_features(cf[c], code[r], m), c_of, r_of, ds.mask[content_idx])
+    a = strength(ctx.cfg)
+    if a == 1.0:
+        return chunked(lambda c, r, m: run.inject_features(cf[c], code[r], m), c_of, r_of, ds.mask[content_idx])
+    own = chunked(run.style_code, ctx.motion(contents), ds.mask[contents], ds.style[contents])
+    return chunked(lambda c, r, m: run.inject_features(cf[c], strengthened(own[c], code[r], a), m),
+                   c_of, r_of, ds.mask[content_idx])
+
+
+def strength(cfg) -> float:
+    """The evaluation's transfer strength (eval config `strength`; 1, the paper's, when unset)."""
+    try:
+        return check_strength(cfg.get("strength", 1.0))
+    except ValueError as e:
+        raise ValueError(f"eval config {e}") from None
 
 
 def generation_sample_count(ds: MotionDataset, cfg) -> int:

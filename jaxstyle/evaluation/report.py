@@ -56,7 +56,9 @@ def tables(results: dict[str, Any], markdown: bool = False) -> str:
         out.append("Table 1 - not available: this run has no trained generator (config.train.generator=False)")
     tr = results.get("transfer")
     if tr:
-        out.append(_table(f"Table 2 - style transfer on the validation split{tag} ({n} replications)",
+        strength = results.get("strength", 1.0)
+        at = "" if strength == 1.0 else f", transfer strength {strength:g}"
+        out.append(_table(f"Table 2 - style transfer on the validation split{tag} ({n} replications{at})",
                           TRANSFER_COLUMNS, [("Real", tr["real"]), ("No transfer (content unchanged)",
                                                                    tr["no_transfer"]), ("Ours", tr["model"])],
                           markdown))

@@ -36,13 +36,17 @@ def _collect(per_rep: list[dict[str, dict[str, float]]]) -> dict[str, dict[str, 
 
 
 def eval_settings_key(cfg) -> str:
-    return cache.key_of(json.loads(cfg.to_json_best_effort()))
+    settings = json.loads(cfg.to_json_best_effort())
+    if settings.get("strength") == 1.0:  # the default keeps the key it had before the setting existed
+        del settings["strength"]
+    return cache.key_of(settings)
 
 
 def evaluate(ckpt: str | pathlib.Path, cfg, cache_dir: str | None = None, data_dir: str | None = None,
              evaluators_dir: str | None = None, progress: bool = True, write: bool = True) -> dict[str, Any]:
     """Runs the protocol on a checkpoint directory; returns (and writes) the results."""
     quiet_libraries()
+    protocol.strength(cfg)  # a bad setting ends here, before any evaluator is trained
     ckpt = pathlib.Path(ckpt)
     start = time.perf_counter()
     run = inference.load_run(ckpt)
@@ -82,7 +86,7 @@ def evaluate(ckpt: str | pathlib.Path, cfg, cache_dir: str | None = None, data_d
         "checkpoint": str(ckpt), "step": run.step, "dataset": ds.spec.dataset, "dataset_key": ds.key,
         "synthetic": ds.spec.dataset == "synthetic", "replications": n, "height": ds.height,
         "train_windows": int(len(ds.train_indices)), "val_windows": int(len(ds.val_indices)),
-        "transfer_contents": int(cfg.transfer_contents),
+        "transfer_contents": int(cfg.transfer_contents), "strength": protocol.strength(cfg),
         "generation_samples": protocol.generation_sample_count(ds, cfg),
         "eval_settings": eval_settings_key(cfg),
         "styles": list(ds.styles), "actions": list(ds.actions),
