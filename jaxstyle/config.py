@@ -48,7 +48,8 @@ def base_config() -> ml_collections.ConfigDict:
     c.model.injection = "adain"  # "residual": TADA/SADA edit the content's statistics instead of replacing them
     c.model.output_residual = False  # the stylizer outputs content + a learned change (CF carries the content)
     c.model.style_source = "reference"  # "label": a learned code per style label (the supervised bound)
-    c.model.style_pool = "joint"  # "global": one D-vector per reference (SF over frames and joints), decoded per joint
+    c.model.style_pool = "joint"  # "global": one D-vector per reference (SF over frames and joints), decoded per joint;
+                                  # "prototype": learned per-style codes mixed by a style classifier of the reference
 
     c.loss = ml_collections.ConfigDict()
     c.loss.temperature = 0.8     # tau of both supervised contrastive losses
@@ -63,6 +64,7 @@ def base_config() -> ml_collections.ConfigDict:
     c.loss.foot_contact = 0.0    # not in the paper: restyled feet stay planted where the content's are
     c.loss.style_consistency = 0.0  # not in the paper: two references of one style, other actions, give one result
     c.loss.action_adversary = 0.0  # not in the paper: an action classifier on the style code, its gradient reversed
+    c.loss.style_class = 0.0     # not in the paper: style classifier of model.style_pool="prototype" (cross-entropy)
     c.loss.root_path = 0.0       # not in the paper: weight of the root's summed-up path error (data.representation="velocity")
     c.loss.velocity = 1.0        # weight of the velocity term inside both reconstruction losses
     c.loss.gen_recon = 1.0       # generator reconstruction

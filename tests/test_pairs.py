@@ -246,8 +246,9 @@ def test_global_style_code_depends_only_on_the_pooled_features():
     assert float(jnp.abs(code[:, 0] - code[:, 1]).mean()) > 1e-3
     with pytest.raises(ValueError, match="style_pool"):
         ModelConfig(style_pool="frames")
-    with pytest.raises(ValueError, match="neither loss.action_adversary nor model.style_pool='global'"):
-        ModelConfig(style_source="label", style_pool="global")
+    for pool in ("global", "prototype"):
+        with pytest.raises(ValueError, match="neither loss.action_adversary nor a model.style_pool other than"):
+            ModelConfig(style_source="label", style_pool=pool)
     with pytest.raises(ValueError, match="neither loss.action_adversary"):
         ModelConfig(style_source="label", action_adversary=True)
 
@@ -280,3 +281,40 @@ def test_action_adversary_learns_the_action_and_the_extractor_hides_it():
     np.testing.assert_allclose(code_r, -code_s, rtol=1e-5, atol=1e-8)  # the style extractor climbs the loss
     for a, b in zip(jax.tree.leaves(params_r), jax.tree.leaves(params_s)):  # the classifier descends it
         np.testing.assert_allclose(a, b, rtol=1e-5, atol=1e-8)
+
+
+def test_prototype_code_is_the_style_table_mixed_by_the_classifiers_probabilities():
+    cfg = ModelConfig(frames=8, dim=16, depth=1, heads=2, latent_dim=8, num_styles=3, style_pool="prototype")
+    graphdef, params = state.create("stylizer", cfg, 0)
+    from flax import nnx
+    model = nnx.merge(graphdef, params)
+    assert not model.label_conditioned
+    batch = _batch()
+    x, m = batch["motion"], batch["mask"]
+    style = batch["style"] % 3
+    batch = {**batch, "style": style}
+    sf = model.style_features(x, m)
+    logits = model.style_logits(sf, m)
+    assert logits.shape == (8, 3)
+    weights = np.asarray(jax.nn.softmax(logits, axis=-1))
+    table = np.asarray(model.style_table[...])
+    np.testing.assert_allclose(model.style_code(sf, m), np.einsum("bs,sjd->bjd", weights, table), rtol=1e-5, atol=1e-6)
+    # loss.style_class is the classifier's cross-entropy against the windows' style labels
+    loss_cfg = LossConfig(recon=0.0, style_con=0.0, content_con=0.0, style_class=2.0)
+    total, terms = jax.jit(stylizer_loss, static_argnums=(0, 4))(graphdef, params, batch, jax.random.key(0), loss_cfg)
+    expected = -np.mean(np.log(weights)[np.arange(8), np.asarray(style)])
+    np.testing.assert_allclose(float(terms["style_class"]), expected, rtol=1e-5)
+    np.testing.assert_allclose(float(total), 2.0 * expected, rtol=1e-5)
+    grads = jax.grad(lambda p: stylizer_loss(graphdef, p, batch, jax.random.key(0), loss_cfg)[0])(params)
+    assert float(jnp.abs(grads["style_classifier"]["kernel"][...]).max()) > 0
+    assert max(float(jnp.abs(g).max()) for g in jax.tree.leaves(grads["style_extractor"])) > 0
+    # the code lies in the span of the table whatever the reference: a table of zeros gives zeros
+    zeroed = nnx.merge(graphdef, params, copy=True)
+    zeroed.style_table[...] = jnp.zeros_like(zeroed.style_table[...])
+    assert float(jnp.abs(zeroed.style_code(sf, m)).max()) == 0.0
+
+
+def test_style_class_loss_needs_the_prototype_code(tmp_path):
+    config = tiny_config(tmp_path / "cache", **{"loss.style_class": 1.0})
+    with pytest.raises(ValueError, match="loss.style_class trains the style classifier of model.style_pool='prototype'"):
+        ModelConfig.from_config(config)

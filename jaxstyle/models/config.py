@@ -8,7 +8,7 @@ from typing import Any
 BLOCK_SETS = ("both", "spatial", "temporal")
 STYLE_SOURCES = ("reference", "label")
 INJECTIONS = ("adain", "residual")
-STYLE_POOLS = ("joint", "global")
+STYLE_POOLS = ("joint", "global", "prototype")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -45,7 +45,7 @@ class ModelConfig:
             raise ValueError(f"model.style_pool must be one of {', '.join(STYLE_POOLS)}, got {self.style_pool!r}")
         if self.style_source == "label" and (self.action_adversary or self.style_pool != "joint"):
             raise ValueError("model.style_source='label' takes its code from the style label, so neither "
-                             "loss.action_adversary nor model.style_pool='global' (both act on a reference's "
+                             "loss.action_adversary nor a model.style_pool other than 'joint' (both act on a reference's "
                              "code) applies; switch them off")
         if self.blocks not in BLOCK_SETS:
             raise ValueError(f"model.blocks must be one of {', '.join(BLOCK_SETS)}, got {self.blocks!r}")
@@ -65,8 +65,12 @@ class ModelConfig:
     @classmethod
     def from_config(cls, config: Any) -> "ModelConfig":
         """From a training config: its `model` section, the data window length, and whether
-        loss.action_adversary asks for the adversarial action classifier."""
+        loss.action_adversary asks for the adversarial action classifier (loss.style_class, the
+        prototype code's classifier loss, needs model.style_pool="prototype")."""
         fields = {f.name for f in dataclasses.fields(cls)} - {"action_adversary"}
         values = {k: config.model[k] for k in config.model.keys() if k in fields}
         adversary = float(config.loss.get("action_adversary", 0.0)) > 0
+        if float(config.loss.get("style_class", 0.0)) > 0 and values.get("style_pool") != "prototype":
+            raise ValueError("loss.style_class trains the style classifier of model.style_pool='prototype'; "
+                             "set that pool or switch the loss off")
         return cls(frames=int(config.data.window), action_adversary=adversary, **values)

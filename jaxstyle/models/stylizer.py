@@ -51,8 +51,13 @@ class Stylizer(nnx.Module):
         self.content_head = ProjectionHead(cfg.dim, rngs=rngs) if cfg.projection_head else None
         # style_source "label": a learned per-joint code per style label replaces the reference's
         # code (the supervised bound of the tables: content + target style label -> result).
+        # style_pool "prototype": the same table, mixed by a style classifier's probabilities of the
+        # reference (the code can only hold what tells the styles apart).
+        self.label_source = cfg.style_source == "label"
         self.style_table = (nnx.Param(0.02 * jax.random.normal(rngs.params(), (cfg.num_styles, cfg.joints, cfg.dim)))
-                            if cfg.style_source == "label" else None)
+                            if self.label_source or cfg.style_pool == "prototype" else None)
+        self.style_classifier = (nnx.Linear(cfg.dim, cfg.num_styles, rngs=rngs)
+                                 if cfg.style_pool == "prototype" else None)
         # style_pool "global": the code is one D-vector per reference, decoded to [J, D] by a linear map
         # (a narrower path than the paper's per-joint average of SF).
         self.style_decoder = (nnx.Linear(cfg.dim, cfg.joints * cfg.dim, rngs=rngs)
@@ -62,7 +67,7 @@ class Stylizer(nnx.Module):
 
     @property
     def label_conditioned(self) -> bool:
-        return self.style_table is not None
+        return self.label_source
 
     def label_code(self, labels: jax.Array) -> jax.Array:
         """The learned style codes [B, J, D] of style labels [B] (label-conditioned stylizers only)."""
@@ -86,11 +91,19 @@ class Stylizer(nnx.Module):
         return cf[..., :-3] if self.output_residual else cf
 
     def style_code(self, sf: jax.Array, mask: jax.Array | None = None) -> jax.Array:
-        """The style code [B, J, D]: SF averaged over the reference's valid frames (the paper), or with
-        model.style_pool "global" over frames and joints, then decoded per joint."""
+        """The style code [B, J, D]: SF averaged over the reference's valid frames (the paper); with
+        model.style_pool "global" over frames and joints, then decoded per joint; with "prototype" the
+        learned per-style codes weighed by the style classifier's probabilities."""
+        if self.style_classifier is not None:
+            weights = jax.nn.softmax(self.style_logits(sf, mask), axis=-1)
+            return jnp.einsum("bs,sjd->bjd", weights, self.style_table[...])
         if self.style_decoder is None:
             return pool_time(sf, mask)
         return self.style_decoder(pool(sf, mask)).reshape(sf.shape[0], sf.shape[2], sf.shape[3])
+
+    def style_logits(self, sf: jax.Array, mask: jax.Array | None = None) -> jax.Array:
+        """The prototype code's style logits [B, S] of SF (model.style_pool "prototype")."""
+        return self.style_classifier(pool(sf, mask))
 
     def action_logits(self, code: jax.Array) -> jax.Array:
         """The adversary's action logits [B, A] of style codes [B, J, D] (with loss.action_adversary)."""

@@ -26,6 +26,9 @@ class LossConfig:
     # style_consistency > 0: the content restyled with two references of one style and different
     # actions must come out the same (a style-disentanglement term).
     style_consistency: float = 0.0
+    # style_class > 0: cross-entropy of the prototype code's style classifier (model.style_pool
+    # "prototype") against each window's style label.
+    style_class: float = 0.0
     velocity: float = 1.0
     # With file_units > 0, the stylizer's position losses weigh each coordinate of the model's
     # representation by its standard deviation (scale, set from the data): errors count as in

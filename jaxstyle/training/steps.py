@@ -71,6 +71,10 @@ def stylizer_loss(graphdef: nnx.GraphDef, params: nnx.State, batch: Batch, key: 
         swapped = model.inject(cf, code[same_style_partner(x.shape[0])], m)
         terms["style_swap"] = losses.reconstruction(swapped, x, m, cfg.velocity, scale, cfg.root_path)
         total = total + cfg.style_swap * terms["style_swap"]
+    if cfg.style_class:
+        terms["style_class"] = jnp.mean(optax.softmax_cross_entropy_with_integer_labels(
+            model.style_logits(sf, m), batch["style"]))
+        total = total + cfg.style_class * terms["style_class"]
     if cfg.action_adversary:
         logits = model.action_logits(code)
         terms["action_adversary"] = jnp.mean(optax.softmax_cross_entropy_with_integer_labels(logits, batch["action"]))
