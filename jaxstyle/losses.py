@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import jax
 import jax.numpy as jnp
+import optax
 
 
 def l2_normalize(x: jax.Array, eps: float = 1e-8) -> jax.Array:
@@ -75,6 +76,11 @@ def foot_skate(positions: jax.Array, contacts: jax.Array, mask: jax.Array, feet:
     held = contacts[:, 1:] & contacts[:, :-1] & (mask[:, 1:] & mask[:, :-1])[..., None]
     w = held.astype(positions.dtype)[..., None]
     return jnp.sum(jnp.square(steps) * w) / jnp.maximum(2.0 * jnp.sum(w), 1.0)
+
+
+def cross_entropy(logits: jax.Array, labels: jax.Array) -> jax.Array:
+    """Mean softmax cross-entropy of logits [B, C] against integer labels [B]."""
+    return jnp.mean(optax.softmax_cross_entropy_with_integer_labels(logits, labels))
 
 
 def kl_divergence(mean: jax.Array, log_var: jax.Array) -> jax.Array:

@@ -478,14 +478,14 @@ def test_transfer_strength_blends_each_contents_own_code_with_the_references(tin
     run = inference.load_run(workdir)
     ds = inference.load_dataset(run, str(cache))
     content, ref, _ = protocol.transfer_pairs(ds, np.random.default_rng(3), 8)
-    motion = lambda idx: ds.normalize(ds.windows[idx])  # noqa: E731
-    own = run.style_code(motion(content), ds.mask[content])
-    code = run.style_code(motion(ref), ds.mask[ref])
     cfg = _tiny_eval_config()
+    ctx = protocol.Context(run, ds, {}, cfg)
+    own = run.style_code(ctx.motion(content), ds.mask[content])
+    code = run.style_code(ctx.motion(ref), ds.mask[ref])
     for strength in (0.0, 1.0, 1.5):
         cfg.strength = strength
-        got = protocol._stylize(protocol.Context(run, ds, {}, cfg), content, ref)
-        want = run.inject(motion(content), own + strength * (code - own), ds.mask[content])
+        got = protocol._stylize(ctx, content, ref)
+        want = run.inject(ctx.motion(content), own + strength * (code - own), ds.mask[content])
         np.testing.assert_allclose(got, want, rtol=1e-4, atol=1e-5)
     cfg.strength = -1.0
     with pytest.raises(ValueError, match="eval config strength -1.0: give a finite number >= 0"):

@@ -72,12 +72,10 @@ def stylizer_loss(graphdef: nnx.GraphDef, params: nnx.State, batch: Batch, key: 
         terms["style_swap"] = losses.reconstruction(swapped, x, m, cfg.velocity, scale, cfg.root_path)
         total = total + cfg.style_swap * terms["style_swap"]
     if cfg.style_class:
-        terms["style_class"] = jnp.mean(optax.softmax_cross_entropy_with_integer_labels(
-            model.style_logits(sf, m), batch["style"]))
+        terms["style_class"] = losses.cross_entropy(model.style_logits(sf, m), batch["style"])
         total = total + cfg.style_class * terms["style_class"]
     if cfg.action_adversary:
-        logits = model.action_logits(code)
-        terms["action_adversary"] = jnp.mean(optax.softmax_cross_entropy_with_integer_labels(logits, batch["action"]))
+        terms["action_adversary"] = losses.cross_entropy(model.action_logits(code), batch["action"])
         total = total + cfg.action_adversary * terms["action_adversary"]
     restyle = ("pair", "style_cycle", "style_consistency", "foot_contact")
     if any(getattr(cfg, t) for t in restyle):
