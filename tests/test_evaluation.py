@@ -1,6 +1,7 @@
 """The paper's metrics against plain formulas, the statistics against scipy, the evaluators and eval.py."""
 
 import json
+import math
 import pathlib
 import re
 import shutil
@@ -180,6 +181,13 @@ def test_welch_matches_scipy(seed):
 def test_welch_of_identical_constant_samples_is_not_significant():
     out = statistics.welch(np.ones(20), np.ones(20))
     assert out["t"] == 0.0 and out["p"] == 1.0 and not out["significant"]
+
+
+def test_welch_of_different_constant_samples_is_an_infinite_t_not_a_rounding_artefact():
+    # np.var of twenty 0.1s is 2e-34, not 0: a naive test reports t = -1e16 instead of -inf.
+    out = statistics.welch(np.full(20, 0.1), np.full(20, 0.3))
+    assert out["t"] == -math.inf and out["p"] == 0.0 and out["significant"]
+    assert out["cohens_d"] == -math.inf
 
 
 # -- the ST-GCN graph ----------------------------------------------------------------

@@ -69,7 +69,10 @@ def welch(a, b, comparisons: int = 1, alpha: float = 0.05) -> dict[str, float]:
     """Welch's two-sided t-test of samples a and b, Cohen's d, Bonferroni significance at alpha/comparisons."""
     a = np.asarray(a, np.float64)
     b = np.asarray(b, np.float64)
-    va, vb = a.var(ddof=1), b.var(ddof=1)
+    # A constant sample's variance is exactly zero: the float mean can miss the common value by an
+    # ulp, and that rounding must not turn into a finite t of 1e16.
+    va = 0.0 if np.all(a == a[0]) else float(a.var(ddof=1))
+    vb = 0.0 if np.all(b == b[0]) else float(b.var(ddof=1))
     na, nb = len(a), len(b)
     se2 = va / na + vb / nb
     if se2 == 0:
@@ -81,6 +84,7 @@ def welch(a, b, comparisons: int = 1, alpha: float = 0.05) -> dict[str, float]:
         df = float(se2 ** 2 / ((va / na) ** 2 / (na - 1) + (vb / nb) ** 2 / (nb - 1)))
         p = float(2.0 * scipy.stats.t.sf(abs(t), df))
     pooled = math.sqrt((va + vb) / 2.0)
-    d = float((a.mean() - b.mean()) / pooled) if pooled > 0 else (0.0 if a.mean() == b.mean() else math.inf)
+    gap = float(a.mean() - b.mean())
+    d = gap / pooled if pooled > 0 else (0.0 if gap == 0 else math.copysign(math.inf, gap))
     threshold = alpha / max(comparisons, 1)
     return {"t": t, "df": df, "p": p, "cohens_d": d, "alpha": threshold, "significant": bool(p < threshold)}
