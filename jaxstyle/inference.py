@@ -182,19 +182,6 @@ def strengthened(own: np.ndarray, reference: np.ndarray, strength: float) -> np.
     return (own + strength * (reference - own)).astype(reference.dtype)
 
 
-# Rows per batch of ``chunked``.
-CHUNK = batching.BATCH
-
-
-def chunked(fn: Callable[..., np.ndarray], *arrays: np.ndarray, key: jax.Array | None = None,
-            size: int = CHUNK) -> np.ndarray:
-    """fn over fixed-size chunks of the leading axis (the last one padded), so it compiles once.
-
-    With `key`, fn also gets a key of its own per chunk: fold_in(key, chunk number).
-    """
-    return batching.over_batches(fn, *arrays, size=size, key=key)
-
-
 def _mask(mask, x):
     return np.ones(x.shape[:2], bool) if mask is None else np.asarray(mask, bool)
 

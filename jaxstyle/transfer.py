@@ -27,9 +27,9 @@ import os
 import jax
 import numpy as np
 
-from jaxstyle import bvh, contacts, kinematics, quat, retarget, skeleton
+from jaxstyle import batching, bvh, contacts, kinematics, quat, retarget, skeleton
 from jaxstyle.data import preprocess
-from jaxstyle.inference import Run, check_strength, chunked, strengthened
+from jaxstyle.inference import Run, check_strength, strengthened
 
 # Clips shorter than this many frames at the run's frame rate are refused.
 MIN_FRAMES = 8
@@ -172,7 +172,7 @@ def reference_code(run: Run, clip: Clip, size: float) -> np.ndarray:
     positions = model_frame(run, clip, size).to_model(clip.positions)
     windows, lengths, _, _ = placed_windows(positions, run.window, max(1, run.window // 2))
     mask = preprocess.length_mask(lengths, run.window)
-    codes = chunked(run.style_code, run.normalize(windows), mask, size=16)
+    codes = batching.over_batches(run.style_code, run.normalize(windows), mask, size=16)
     return codes.mean(axis=0)
 
 
@@ -182,7 +182,7 @@ def stylize_positions(run: Run, positions: np.ndarray, code: np.ndarray) -> np.n
     windows, lengths, starts, placements = placed_windows(positions, run.window, max(1, run.window // 2))
     mask = preprocess.length_mask(lengths, run.window)
     codes = np.broadcast_to(code, (len(windows),) + code.shape)
-    out = run.denormalize(chunked(run.inject, run.normalize(windows), np.ascontiguousarray(codes), mask,
+    out = run.denormalize(batching.over_batches(run.inject, run.normalize(windows), np.ascontiguousarray(codes), mask,
                                   size=16))
     out = np.stack([p.undo(o) for p, o in zip(placements, out.astype(np.float64))])
     return blend(out, lengths, starts, frames)
@@ -256,7 +256,7 @@ def _sample_windows(run: Run, action: str, count: int, seed: int) -> tuple[np.nd
     mask = np.zeros((count, run.window), bool)
     mask[:, :run.action_frames(action)] = True
     key = jax.random.fold_in(jax.random.key(seed), 0)
-    motion = chunked(lambda a, m, k: run.generate(a, k, m), actions, mask, key=key, size=16)
+    motion = batching.over_batches(lambda a, m, k: run.generate(a, k, m), actions, mask, key=key, size=16)
     return motion, mask
 
 
@@ -265,7 +265,7 @@ def _window_motions(run: Run, action: str, n: int, seed: int, code: np.ndarray |
     motion, mask = _sample_windows(run, action, n, seed)
     if code is not None:
         codes = np.ascontiguousarray(np.broadcast_to(code, (n,) + code.shape))
-        motion = chunked(run.inject, motion, codes, mask, size=16)
+        motion = batching.over_batches(run.inject, motion, codes, mask, size=16)
     return run.denormalize(motion[:, :run.action_frames(action)]).astype(np.float64)
 
 

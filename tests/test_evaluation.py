@@ -468,6 +468,20 @@ def test_evaluator_checkpoint_round_trip(evaluated, tiny_run):
     assert evaluators.load("stgcn_style", pathlib.Path(folder) / "nowhere", cfg) is None
 
 
+def test_evaluator_predictions_do_not_depend_on_the_batch_size(evaluated):
+    # The last batch is padded to the one batch shape and cut back: 7 windows in batches of 3 (3 + 3 + 1
+    # padded to 3) give the rows of one batch of 7.
+    _, folder = evaluated
+    ev = evaluators.load("stgcn_action", folder, _tiny_eval_config())
+    x = np.random.default_rng(1).normal(size=(7, 8, skeleton.NUM_JOINTS, 3)).astype(np.float32)
+    import jax
+    f_one, l_one = ev.predict(x, np.full(7, 8), jax.random.key(0))
+    f_three, l_three = ev.predict(x, np.full(7, 8), jax.random.key(0), batch=3)
+    assert f_three.shape == f_one.shape and l_three.shape == (7, l_one.shape[1])
+    np.testing.assert_allclose(l_three, l_one, rtol=1e-5, atol=1e-5)
+    np.testing.assert_allclose(f_three, f_one, rtol=1e-5, atol=1e-5)
+
+
 def test_deduplicated_transfer_equals_stylizing_every_pair(tiny_run):
     workdir, cache = tiny_run
     run = inference.load_run(workdir)

@@ -18,7 +18,6 @@ evaluation config's.
 from __future__ import annotations
 
 import dataclasses
-import functools
 import json
 import pathlib
 import shutil
@@ -32,7 +31,7 @@ import orbax.checkpoint as ocp
 from absl import logging
 from flax import nnx
 
-from jaxstyle import skeleton
+from jaxstyle import batching, skeleton
 from jaxstyle.data import MotionDataset
 from jaxstyle.evaluation.gru import GRUClassifier
 from jaxstyle.evaluation.stgcn import STGCN
@@ -93,30 +92,21 @@ class Evaluator:
         return KINDS[self.name][1]
 
     def predict(self, motion: np.ndarray, lengths: np.ndarray, key: jax.Array,
-                batch: int = 256) -> tuple[np.ndarray, np.ndarray]:
+                batch: int = batching.BATCH) -> tuple[np.ndarray, np.ndarray]:
         """Features [N, F] and logits [N, C] of windows [N, T, J, 3] with valid lengths [N]."""
-        fn = _predict_fn(self.graphdef, KINDS[self.name][0])
-        feats, logits = [], []
-        lengths = np.asarray(lengths, np.int32)
-        for i, start in enumerate(range(0, motion.shape[0], batch)):
-            x, n = motion[start:start + batch], lengths[start:start + batch]
-            count = x.shape[0]
-            if count < batch:  # pad to one batch shape: one compilation for every call
-                x = np.concatenate([x, np.repeat(x[-1:], batch - count, axis=0)])
-                n = np.concatenate([n, np.repeat(n[-1:], batch - count)])
-            f, lg = fn(self.params, self.rest, x, n, jax.random.fold_in(key, i))
-            feats.append(np.asarray(f)[:count])
-            logits.append(np.asarray(lg)[:count])
-        return np.concatenate(feats), np.concatenate(logits)
+        fn = _gru_predict if KINDS[self.name][0] == "gru" else _stgcn_predict
+        call = batching.bound(self.graphdef, fn, self.params, self.rest)
+        return batching.over_batches(call, motion, np.asarray(lengths, np.int32), size=batch, key=key)
 
 
-@functools.lru_cache(maxsize=16)
-def _predict_fn(graphdef, net: str):
-    @jax.jit
-    def fn(params, rest, x, lengths, key):
-        model = nnx.merge(graphdef, params, rest, copy=True)
-        return model(x, lengths, key) if net == "gru" else model(x)
-    return fn
+# The evaluators' calls (module level: each is a key of batching.model_call's cache).
+
+def _gru_predict(model, x, lengths, key):
+    return model(x, lengths, key)
+
+
+def _stgcn_predict(model, x, lengths, key):
+    return model(x)
 
 
 def _labels(ds: MotionDataset, target: str) -> tuple[np.ndarray, int]:

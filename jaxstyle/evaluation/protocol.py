@@ -34,10 +34,11 @@ from typing import Any, Callable
 import jax
 import numpy as np
 
+from jaxstyle import batching
 from jaxstyle.data import MotionDataset
 from jaxstyle.evaluation import metrics
 from jaxstyle.evaluation.evaluators import Evaluator
-from jaxstyle.inference import Run, check_strength, chunked, strengthened
+from jaxstyle.inference import Run, check_strength, strengthened
 
 @dataclasses.dataclass
 class Context:
@@ -68,13 +69,13 @@ def _stylize(ctx: Context, content_idx: np.ndarray, ref_idx: np.ndarray) -> np.n
     run, ds = ctx.run, ctx.ds
     contents, c_of = np.unique(content_idx, return_inverse=True)
     refs, r_of = np.unique(ref_idx, return_inverse=True)
-    code = chunked(run.style_code, ctx.motion(refs), ds.mask[refs], ds.style[refs])
-    cf = chunked(run.content_features, ctx.motion(contents), ds.mask[contents])
+    code = batching.over_batches(run.style_code, ctx.motion(refs), ds.mask[refs], ds.style[refs])
+    cf = batching.over_batches(run.content_features, ctx.motion(contents), ds.mask[contents])
     a = strength(ctx.cfg)
     if a == 1.0:
-        return chunked(lambda c, r, m: run.inject_features(cf[c], code[r], m), c_of, r_of, ds.mask[content_idx])
-    own = chunked(run.style_code, ctx.motion(contents), ds.mask[contents], ds.style[contents])
-    return chunked(lambda c, r, m: run.inject_features(cf[c], strengthened(own[c], code[r], a), m),
+        return batching.over_batches(lambda c, r, m: run.inject_features(cf[c], code[r], m), c_of, r_of, ds.mask[content_idx])
+    own = batching.over_batches(run.style_code, ctx.motion(contents), ds.mask[contents], ds.style[contents])
+    return batching.over_batches(lambda c, r, m: run.inject_features(cf[c], strengthened(own[c], code[r], a), m),
                    c_of, r_of, ds.mask[content_idx])
 
 
@@ -102,12 +103,12 @@ def generation_replication(ctx: Context, r: int) -> dict[str, dict[str, float]]:
     n = generation_sample_count(ds, cfg)
     gt1, gt2 = rng.permutation(train)[:n], rng.permutation(train)[:n]
     actions, styles, lengths, mask = ds.action[gt1], ds.style[gt1], ds.lengths[gt1], ds.mask[gt1]
-    motion = chunked(lambda a, m, k: run.generate(a, k, m), actions, mask, key=jax.random.fold_in(key, 0))
+    motion = batching.over_batches(lambda a, m, k: run.generate(a, k, m), actions, mask, key=jax.random.fold_in(key, 0))
     if run.has("stylizer"):
         by_style = _by_label(ds.style, train)
         refs = np.asarray([rng.choice(by_style[int(s)]) for s in styles])
-        code = chunked(run.style_code, ctx.motion(refs), ds.mask[refs], ds.style[refs])
-        motion = chunked(run.inject, motion, code, mask)
+        code = batching.over_batches(run.style_code, ctx.motion(refs), ds.mask[refs], ds.style[refs])
+        motion = batching.over_batches(run.inject, motion, code, mask)
     gru_key = jax.random.fold_in(key, 1)
     f_gen, lg_gen = ctx.predict("gru_action", motion, lengths, gru_key)
     f1, lg1 = ctx.predict("gru_action", ctx.motion(gt1), lengths, gru_key)
