@@ -22,7 +22,13 @@ What it changes against the paper's model (configs/xia.py, configs/ablation.py:f
   loss.style_cycle        the style code of the result must match the reference's code;
   loss.style_swap         a same-style window of another action must rebuild the content as well as
                           its own code does (the code may not carry the action);
-  loss.file_units         position errors weighed as in file units (the root's drift counts fully).
+  loss.file_units         position errors weighed as in file units (the root's drift counts fully);
+  model.style_pool        "prototype" with loss.style_class (Xia only): the style code is a learned
+                          code per style, mixed by a linear style classifier's probabilities on the
+                          reference's pooled style features, so it holds what tells the styles apart
+                          and none of the reference's action or posture (on Xia it raised transfer
+                          CRA and SRA; on synthetic data it cost SRA, so the synthetic variants keep
+                          the per-joint code; RESULTS.md).
 The bound (synthetic only) replaces the reference by a learned code per style label and trains on
 the exact pairs alone: how well content + target style label -> true rendering can be learned here.
 """
@@ -34,8 +40,10 @@ RESTYLE = dict(
     model=dict(content_residual=True, injection="residual", output_residual=True),
     loss=dict(pair=1.0, style_cycle=1.0, style_swap=1.0, file_units=1.0),
 )
+# The style code of the Xia restyling model (the bundled one).
+PROTOTYPE = dict(model={**RESTYLE["model"], "style_pool": "prototype"}, loss={**RESTYLE["loss"], "style_class": 1.0})
 VARIANTS = {
-    "xia": ("xia.py", RESTYLE, True),
+    "xia": ("xia.py", PROTOTYPE, True),
     "synthetic": ("quickstart.py", RESTYLE, False),
     "unpaired": ("quickstart.py", dict(model=RESTYLE["model"], loss={**RESTYLE["loss"], "pair": 0.0}), False),
     "bound": ("quickstart.py", dict(model={**RESTYLE["model"], "style_source": "label"},

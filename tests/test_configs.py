@@ -42,6 +42,8 @@ def test_restyling_variants(variant, dataset, generator):
     assert (model.style_source == "label") == (variant == "bound")
     if variant == "bound":
         assert loss.style_con == loss.style_cycle == loss.style_swap == 0.0
+    # Only the Xia model mixes learned style prototypes (on synthetic data it cost SRA).
+    assert (model.style_pool == "prototype") == (loss.style_class > 0) == (variant == "xia")
 
 
 def test_unknown_variant_is_named():
