@@ -182,8 +182,8 @@ def stylize_positions(run: Run, positions: np.ndarray, code: np.ndarray) -> np.n
     windows, lengths, starts, placements = placed_windows(positions, run.window, max(1, run.window // 2))
     mask = preprocess.length_mask(lengths, run.window)
     codes = np.broadcast_to(code, (len(windows),) + code.shape)
-    out = run.denormalize(batching.over_batches(run.inject, run.normalize(windows), np.ascontiguousarray(codes), mask,
-                                  size=16))
+    out = run.denormalize(batching.over_batches(run.inject, run.normalize(windows), np.ascontiguousarray(codes),
+                                                mask, size=16))
     out = np.stack([p.undo(o) for p, o in zip(placements, out.astype(np.float64))])
     return blend(out, lengths, starts, frames)
 

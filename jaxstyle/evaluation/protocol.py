@@ -69,14 +69,15 @@ def _stylize(ctx: Context, content_idx: np.ndarray, ref_idx: np.ndarray) -> np.n
     run, ds = ctx.run, ctx.ds
     contents, c_of = np.unique(content_idx, return_inverse=True)
     refs, r_of = np.unique(ref_idx, return_inverse=True)
-    code = batching.over_batches(run.style_code, ctx.motion(refs), ds.mask[refs], ds.style[refs])
-    cf = batching.over_batches(run.content_features, ctx.motion(contents), ds.mask[contents])
+    over = batching.over_batches
+    code = over(run.style_code, ctx.motion(refs), ds.mask[refs], ds.style[refs])
+    cf = over(run.content_features, ctx.motion(contents), ds.mask[contents])
     a = strength(ctx.cfg)
     if a == 1.0:
-        return batching.over_batches(lambda c, r, m: run.inject_features(cf[c], code[r], m), c_of, r_of, ds.mask[content_idx])
-    own = batching.over_batches(run.style_code, ctx.motion(contents), ds.mask[contents], ds.style[contents])
-    return batching.over_batches(lambda c, r, m: run.inject_features(cf[c], strengthened(own[c], code[r], a), m),
-                   c_of, r_of, ds.mask[content_idx])
+        return over(lambda c, r, m: run.inject_features(cf[c], code[r], m), c_of, r_of, ds.mask[content_idx])
+    own = over(run.style_code, ctx.motion(contents), ds.mask[contents], ds.style[contents])
+    return over(lambda c, r, m: run.inject_features(cf[c], strengthened(own[c], code[r], a), m),
+                c_of, r_of, ds.mask[content_idx])
 
 
 def strength(cfg) -> float:
@@ -103,7 +104,8 @@ def generation_replication(ctx: Context, r: int) -> dict[str, dict[str, float]]:
     n = generation_sample_count(ds, cfg)
     gt1, gt2 = rng.permutation(train)[:n], rng.permutation(train)[:n]
     actions, styles, lengths, mask = ds.action[gt1], ds.style[gt1], ds.lengths[gt1], ds.mask[gt1]
-    motion = batching.over_batches(lambda a, m, k: run.generate(a, k, m), actions, mask, key=jax.random.fold_in(key, 0))
+    motion = batching.over_batches(lambda a, m, k: run.generate(a, k, m), actions, mask,
+                                   key=jax.random.fold_in(key, 0))
     if run.has("stylizer"):
         by_style = _by_label(ds.style, train)
         refs = np.asarray([rng.choice(by_style[int(s)]) for s in styles])
