@@ -35,6 +35,8 @@ from jaxstyle.inference import Run, check_strength, strengthened
 MIN_FRAMES = 8
 # L-BFGS iterations of the inverse kinematics after the closed-form warm start.
 IK_STEPS = 30
+# Windows per network call: one fixed batch shape, so any clip length compiles the network once.
+WINDOWS_PER_CALL = 16
 
 
 class TransferError(ValueError):
@@ -172,7 +174,7 @@ def reference_code(run: Run, clip: Clip, size: float) -> np.ndarray:
     positions = model_frame(run, clip, size).to_model(clip.positions)
     windows, lengths, _, _ = placed_windows(positions, run.window, max(1, run.window // 2))
     mask = preprocess.length_mask(lengths, run.window)
-    codes = batching.over_batches(run.style_code, run.normalize(windows), mask, size=16)
+    codes = batching.over_batches(run.style_code, run.normalize(windows), mask, size=WINDOWS_PER_CALL)
     return codes.mean(axis=0)
 
 
@@ -183,7 +185,7 @@ def stylize_positions(run: Run, positions: np.ndarray, code: np.ndarray) -> np.n
     mask = preprocess.length_mask(lengths, run.window)
     codes = np.broadcast_to(code, (len(windows),) + code.shape)
     out = run.denormalize(batching.over_batches(run.inject, run.normalize(windows), np.ascontiguousarray(codes),
-                                                mask, size=16))
+                                                mask, size=WINDOWS_PER_CALL))
     out = np.stack([p.undo(o) for p, o in zip(placements, out.astype(np.float64))])
     return blend(out, lengths, starts, frames)
 
@@ -256,7 +258,8 @@ def _sample_windows(run: Run, action: str, count: int, seed: int) -> tuple[np.nd
     mask = np.zeros((count, run.window), bool)
     mask[:, :run.action_frames(action)] = True
     key = jax.random.fold_in(jax.random.key(seed), 0)
-    motion = batching.over_batches(lambda a, m, k: run.generate(a, k, m), actions, mask, key=key, size=16)
+    motion = batching.over_batches(lambda a, m, k: run.generate(a, k, m), actions, mask, key=key,
+                                   size=WINDOWS_PER_CALL)
     return motion, mask
 
 
@@ -265,7 +268,7 @@ def _window_motions(run: Run, action: str, n: int, seed: int, code: np.ndarray |
     motion, mask = _sample_windows(run, action, n, seed)
     if code is not None:
         codes = np.ascontiguousarray(np.broadcast_to(code, (n,) + code.shape))
-        motion = batching.over_batches(run.inject, motion, codes, mask, size=16)
+        motion = batching.over_batches(run.inject, motion, codes, mask, size=WINDOWS_PER_CALL)
     return run.denormalize(motion[:, :run.action_frames(action)]).astype(np.float64)
 
 

@@ -65,14 +65,20 @@ def finite_values(summary: dict[str, Any]) -> list[float]:
     return [float(x) for x in summary.get("values", []) if x is not None and math.isfinite(float(x))]
 
 
+def _sample_variance(x: np.ndarray) -> np.float64:
+    """var(ddof=1), exactly zero for a constant sample of 2+ values.
+
+    The float mean of a constant sample can miss the common value by an ulp, and that rounding must
+    not turn into a finite t of 1e16.
+    """
+    return np.float64(0.0) if len(x) > 1 and np.all(x == x[0]) else x.var(ddof=1)
+
+
 def welch(a, b, comparisons: int = 1, alpha: float = 0.05) -> dict[str, float]:
     """Welch's two-sided t-test of samples a and b, Cohen's d, Bonferroni significance at alpha/comparisons."""
     a = np.asarray(a, np.float64)
     b = np.asarray(b, np.float64)
-    # A constant sample's variance is exactly zero: the float mean can miss the common value by an
-    # ulp, and that rounding must not turn into a finite t of 1e16.
-    va = 0.0 if np.all(a == a[0]) else float(a.var(ddof=1))
-    vb = 0.0 if np.all(b == b[0]) else float(b.var(ddof=1))
+    va, vb = _sample_variance(a), _sample_variance(b)
     na, nb = len(a), len(b)
     se2 = va / na + vb / nb
     if se2 == 0:
