@@ -227,7 +227,10 @@ def _free_port():
 def test_two_process_data_parallel_step_matches_one_process(tmp_path):
     """The multi-host path on one machine: two CPU processes joined by jax.distributed (gloo)."""
     port = _free_port()
-    env = {"XLA_FLAGS": "--xla_force_host_platform_device_count=1", "JAX_PLATFORMS": "cpu"}
+    # one device per process, the other XLA flags of the suite kept
+    flags = os.environ.get("XLA_FLAGS", "").replace("device_count=2", "device_count=1")
+    env = {"XLA_FLAGS": flags if "device_count=1" in flags else flags + " --xla_force_host_platform_device_count=1",
+           "JAX_PLATFORMS": "cpu"}
     worker = str(REPO / "tests" / "multihost_worker.py")
     procs = [subprocess.Popen([sys.executable, worker, f"127.0.0.1:{port}", "2", str(pid), str(tmp_path)],
                               cwd=REPO, env={**os.environ, **env}, stdout=subprocess.PIPE,

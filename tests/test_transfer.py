@@ -55,7 +55,10 @@ def test_ik_on_a_real_clip_with_end_site_targets():
     assert result.errors.mean() / height < 0.01
 
 
-@pytest.mark.parametrize("method,tolerance", [("lbfgs", 1e-4), ("adam", 3e-3)])
+# L-BFGS stops within 2e-6 of the height with XLA's default code generation and within 1.5e-4 with
+# the suite's cheapest one (conftest): its line search ends where float32 rounding hides further
+# gains, and that point moves with how the compiler rounds. 3e-4 of a 1.7 m body is half a millimetre.
+@pytest.mark.parametrize("method,tolerance", [("lbfgs", 3e-4), ("adam", 3e-3)])
 def test_ik_warm_started_at_the_answer_stays_there(method, tolerance):
     motion, joints, points, targets = _ik_case(_synthetic_motion("punch"), frames=30)
     height = retarget.skeleton_height(targets)
