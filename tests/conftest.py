@@ -19,6 +19,7 @@ if "JAX_COMPILATION_CACHE_DIR" not in os.environ:
     atexit.register(shutil.rmtree, _XLA_CACHE, True)
 
 import pathlib  # noqa: E402
+from typing import NamedTuple  # noqa: E402
 
 import pytest  # noqa: E402
 
@@ -41,3 +42,25 @@ def xia_dir() -> pathlib.Path:
 
 def all_real_bvh() -> list[pathlib.Path]:
     return sorted(DATA.glob("*/*.bvh")) if DATA.is_dir() else []
+
+
+class TinyRun(NamedTuple):
+    workdir: pathlib.Path
+    cache: pathlib.Path
+
+
+@pytest.fixture(scope="session")
+def tiny_cache(tmp_path_factory) -> pathlib.Path:
+    """One preprocessing cache for the session: each tiny data set is built once and then read back."""
+    return tmp_path_factory.mktemp("cache")
+
+
+@pytest.fixture(scope="session")
+def tiny_run(tiny_cache, tmp_path_factory) -> TinyRun:
+    """The tiny config trained once for the session (checkpoints at steps 2 and 4); tests only read it,
+    except that evaluating it writes its metrics.json."""
+    from jaxstyle.training import train
+    from tiny import tiny_config
+    workdir = tmp_path_factory.mktemp("tiny-run")
+    train(tiny_config(tiny_cache), workdir)
+    return TinyRun(workdir, tiny_cache)

@@ -57,8 +57,8 @@ def test_a_bad_mirror_probability_is_refused_before_any_work(tmp_path):
     assert not (tmp_path / "run").exists()
 
 
-def test_resume_with_mirroring_is_bit_identical(tmp_path):
-    cache = tmp_path / "cache"
+def test_resume_with_mirroring_is_bit_identical(tiny_cache, tmp_path):
+    cache = tiny_cache
     straight, resumed = tmp_path / "straight", tmp_path / "resumed"
     train(tiny_config(cache, **{"train.mirror": 0.5}), straight)
     train(tiny_config(cache, **{"train.mirror": 0.5, "train.num_steps": 2}), resumed)

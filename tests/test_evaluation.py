@@ -18,9 +18,7 @@ from jaxstyle.evaluation import config as eval_config_lib
 from jaxstyle.evaluation import evaluators, graph, metrics, protocol, report, runner, statistics
 from jaxstyle import inference, skeleton
 from jaxstyle.data import cache as cache_lib
-from jaxstyle.training.loop import train
 from jaxstyle.training.run_files import RunError
-from tiny import tiny_config
 
 
 # -- metrics -------------------------------------------------------------------------
@@ -215,14 +213,6 @@ def _tiny_eval_config():
     cfg.stgcn.steps = 30
     cfg.stgcn.width = 0.125
     return cfg
-
-
-@pytest.fixture(scope="module")
-def tiny_run(tmp_path_factory):
-    cache = tmp_path_factory.mktemp("cache")
-    workdir = tmp_path_factory.mktemp("run")
-    train(tiny_config(cache), workdir)
-    return workdir, cache
 
 
 @pytest.fixture(scope="module")

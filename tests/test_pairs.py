@@ -16,8 +16,8 @@ from tiny import tiny_config
 
 
 @pytest.fixture(scope="module")
-def synthetic(tmp_path_factory):
-    config = tiny_config(tmp_path_factory.mktemp("cache"))
+def synthetic(tiny_cache):
+    config = tiny_config(tiny_cache)
     return data.load(data.DataSpec.from_config(config), config.cache_dir)
 
 
@@ -197,16 +197,16 @@ def test_output_residual_stylizer_starts_from_the_content():
     assert all(np.isfinite(float(v)) for v in terms.values())
 
 
-def test_training_with_the_restyle_losses_logs_their_terms(tmp_path):
+def test_training_with_the_restyle_losses_logs_their_terms(tiny_cache, tmp_path):
     import json
 
     from jaxstyle.training import train
-    config = tiny_config(tmp_path / "cache", **{"loss.pair": 1.0, "loss.style_cycle": 1.0, "loss.style_swap": 1.0,
-                                                "loss.file_units": 1.0, "model.output_residual": True,
-                                                "model.injection": "residual", "train.generator": False,
-                                                "loss.foot_contact": 1.0, "loss.action_adversary": 0.5,
-                                                "loss.style_consistency": 1.0,
-                                                "model.style_pool": "global"})
+    config = tiny_config(tiny_cache, **{"loss.pair": 1.0, "loss.style_cycle": 1.0, "loss.style_swap": 1.0,
+                                        "loss.file_units": 1.0, "model.output_residual": True,
+                                        "model.injection": "residual", "train.generator": False,
+                                        "loss.foot_contact": 1.0, "loss.action_adversary": 0.5,
+                                        "loss.style_consistency": 1.0,
+                                        "model.style_pool": "global"})
     train(config, tmp_path / "run")
     records = [json.loads(line) for line in (tmp_path / "run" / "metrics.jsonl").read_text().splitlines()]
     logged = [r for r in records if "stylizer/pair" in r]
@@ -314,7 +314,7 @@ def test_prototype_code_is_the_style_table_mixed_by_the_classifiers_probabilitie
     assert float(jnp.abs(zeroed.style_code(sf, m)).max()) == 0.0
 
 
-def test_style_class_loss_needs_the_prototype_code(tmp_path):
-    config = tiny_config(tmp_path / "cache", **{"loss.style_class": 1.0})
+def test_style_class_loss_needs_the_prototype_code(tiny_cache):
+    config = tiny_config(tiny_cache, **{"loss.style_class": 1.0})
     with pytest.raises(ValueError, match="loss.style_class trains the style classifier of model.style_pool='prototype'"):
         ModelConfig.from_config(config)

@@ -28,9 +28,9 @@ from tiny import tiny_config
 REPO = pathlib.Path(__file__).resolve().parents[1]
 
 
-@pytest.fixture(scope="module")
-def cache(tmp_path_factory):
-    return tmp_path_factory.mktemp("cache")
+@pytest.fixture
+def cache(tiny_cache):
+    return tiny_cache
 
 
 def _restore(workdir, step):
@@ -68,9 +68,8 @@ def test_training_writes_its_outputs_and_losses_fall(cache, tmp_path):
     assert saved["model"]["dim"] == 16 and saved["dataset"] == "synthetic"
 
 
-def test_resume_is_bit_identical(cache, tmp_path):
-    straight, resumed = tmp_path / "straight", tmp_path / "resumed"
-    train(tiny_config(cache), straight)
+def test_resume_is_bit_identical(tiny_run, tmp_path):
+    straight, cache, resumed = tiny_run.workdir, tiny_run.cache, tmp_path / "resumed"  # straight: 4 steps
     train(tiny_config(cache, **{"train.num_steps": 2}), resumed)
     assert Checkpoints(resumed, read_only=True).latest_step() == 2
     train(tiny_config(cache), resumed)  # same workdir: continues from step 2

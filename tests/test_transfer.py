@@ -14,8 +14,6 @@ from conftest import REPO, data_dir
 from jaxstyle import bvh, kinematics, retarget, skeleton, transfer
 from jaxstyle.cli import main
 from jaxstyle.data import preprocess, synthetic
-from jaxstyle.training.loop import train
-from tiny import tiny_config
 
 
 def _synthetic_motion(action="walk", style="old", seed=0, fps=60.0) -> bvh.Motion:
@@ -178,11 +176,10 @@ def test_bone_height_ignores_posture():
 # -- the command line on a tiny trained run ----------------------------------------------
 
 
-@pytest.fixture(scope="module")
-def tiny_run(tmp_path_factory):
-    workdir = tmp_path_factory.mktemp("run")
-    train(tiny_config(tmp_path_factory.mktemp("cache")), workdir)
-    return workdir
+@pytest.fixture
+def run_dir(tiny_run):
+    """The folder of the session's tiny trained run (conftest)."""
+    return tiny_run.workdir
 
 
 @pytest.fixture(scope="module")
@@ -219,9 +216,9 @@ def test_python_dash_m_entry_point_runs(tmp_path):
     assert proc.returncode == 0 and "--content" in proc.stdout and "--style" in proc.stdout
 
 
-def test_stylize_writes_bvh_npy_and_render_on_the_content_skeleton(tiny_run, clips, tmp_path, cli):
+def test_stylize_writes_bvh_npy_and_render_on_the_content_skeleton(run_dir, clips, tmp_path, cli):
     out = tmp_path / "out" / "result.bvh"
-    proc = cli("stylize", "--ckpt", tiny_run, "--content", clips["neutral"], "--style", clips["angry"],
+    proc = cli("stylize", "--ckpt", run_dir, "--content", clips["neutral"], "--style", clips["angry"],
                 "--out", out, "--render", "--ik-steps", 200)
     assert proc.returncode == 0, proc.stderr
     content = bvh.read(clips["neutral"])
@@ -236,9 +233,9 @@ def test_stylize_writes_bvh_npy_and_render_on_the_content_skeleton(tiny_run, cli
     assert sorted(p.name for p in out.parent.iterdir() if p.name.startswith(".")) == []  # no staging left
 
 
-def test_strength_moves_the_code_from_the_contents_own_to_the_references(tiny_run, clips):
+def test_strength_moves_the_code_from_the_contents_own_to_the_references(run_dir, clips):
     from jaxstyle import inference
-    run = inference.load_run(tiny_run)
+    run = inference.load_run(run_dir)
     content, style = transfer.load_clip(clips["neutral"]), transfer.load_clip(clips["angry"])
     size = transfer.training_size(run)
     frame = transfer.model_frame(run, content, size)
@@ -258,24 +255,24 @@ def test_strength_moves_the_code_from_the_contents_own_to_the_references(tiny_ru
             transfer.stylize(run, content, style, bad)
 
 
-def test_stylize_strength_on_the_command_line(tiny_run, clips, tmp_path, cli):
+def test_stylize_strength_on_the_command_line(run_dir, clips, tmp_path, cli):
     out = tmp_path / "s" / "half.bvh"
-    proc = cli("stylize", "--ckpt", tiny_run, "--content", clips["neutral"], "--style", clips["angry"],
+    proc = cli("stylize", "--ckpt", run_dir, "--content", clips["neutral"], "--style", clips["angry"],
                "--out", out, "--strength", 0.5, "--ik-steps", 5)
     assert proc.returncode == 0, proc.stderr
     assert "at strength 0.5" in proc.stdout and out.is_file()
     from jaxstyle import inference
     pair = transfer.load_clip(clips["neutral"]), transfer.load_clip(clips["angry"])
-    expected, _ = transfer.stylize(inference.load_run(tiny_run), *pair, 0.5)
+    expected, _ = transfer.stylize(inference.load_run(run_dir), *pair, 0.5)
     np.testing.assert_allclose(np.load(out.with_suffix(".npy")), expected, rtol=1e-5, atol=1e-5)
-    proc = cli("stylize", "--ckpt", tiny_run, "--content", clips["neutral"], "--style", clips["angry"],
+    proc = cli("stylize", "--ckpt", run_dir, "--content", clips["neutral"], "--style", clips["angry"],
                "--out", tmp_path / "bad" / "x.bvh", "--strength", -1)
     assert proc.returncode == 2 and "--strength -1.0: give a finite number >= 0" in proc.stderr, proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1 and not (tmp_path / "bad").exists()
 
 
-def test_generate_writes_n_different_motions(tiny_run, clips, tmp_path, cli):
-    proc = cli("generate", "--ckpt", tiny_run, "--action", "run", "--style", clips["angry"], "--n", 3,
+def test_generate_writes_n_different_motions(run_dir, clips, tmp_path, cli):
+    proc = cli("generate", "--ckpt", run_dir, "--action", "run", "--style", clips["angry"], "--n", 3,
                 "--out", tmp_path / "gen", "--ik-steps", 100)
     assert proc.returncode == 0, proc.stderr
     motions = [np.load(tmp_path / "gen" / f"run_{i:02d}.npy") for i in range(3)]
@@ -285,8 +282,8 @@ def test_generate_writes_n_different_motions(tiny_run, clips, tmp_path, cli):
     assert written.names == bvh.read(clips["angry"]).names and written.num_frames == 8
 
 
-def test_generate_seconds_writes_motions_of_that_length(tiny_run, clips, tmp_path, cli):
-    proc = cli("generate", "--ckpt", tiny_run, "--action", "walk", "--style", clips["angry"], "--n", 2,
+def test_generate_seconds_writes_motions_of_that_length(run_dir, clips, tmp_path, cli):
+    proc = cli("generate", "--ckpt", run_dir, "--action", "walk", "--style", clips["angry"], "--n", 2,
                 "--seconds", 2.5, "--out", tmp_path / "long", "--ik-steps", 5)
     assert proc.returncode == 0, proc.stderr
     assert "25 frames at 10 fps (2.50 s) each" in proc.stdout
@@ -296,15 +293,15 @@ def test_generate_seconds_writes_motions_of_that_length(tiny_run, clips, tmp_pat
         assert np.load(tmp_path / "long" / f"walk_{i:02d}.npy").shape == (25, skeleton.NUM_JOINTS, 3)
     for seconds, needle in [(0, "--seconds 0: give a positive length"),
                             (0.5, r"5 frames \(0.50 s\) asked for; at least 8")]:
-        proc = cli("generate", "--ckpt", tiny_run, "--action", "walk", "--seconds", seconds,
+        proc = cli("generate", "--ckpt", run_dir, "--action", "walk", "--seconds", seconds,
                    "--out", tmp_path / "bad")
         assert proc.returncode == 2 and re.search(needle, proc.stderr), proc.stderr
 
 
-def test_ik_output_agrees_with_an_independent_reader(tiny_run, clips, tmp_path, cli):
+def test_ik_output_agrees_with_an_independent_reader(run_dir, clips, tmp_path, cli):
     bvhio = pytest.importorskip("bvhio", reason="bvhio (test extra) provides the independent reader")
     out = tmp_path / "r.bvh"
-    assert cli("stylize", "--ckpt", tiny_run, "--content", clips["neutral"], "--style", clips["angry"],
+    assert cli("stylize", "--ckpt", run_dir, "--content", clips["neutral"], "--style", clips["angry"],
                 "--out", out, "--ik-steps", 50).returncode == 0
     ours = bvh.world_positions(bvh.read(out))
     names = bvh.read(out).names
@@ -323,18 +320,18 @@ def test_ik_output_agrees_with_an_independent_reader(tiny_run, clips, tmp_path, 
     ("unmappable", "lacks"),
     ("bad out", "ending in .bvh"),
 ])
-def test_stylize_bad_input_is_one_message_and_no_output(case, needle, tiny_run, clips, tmp_path, cli):
-    content, ckpt, out = clips["neutral"], tiny_run, tmp_path / "o" / "x.bvh"
+def test_stylize_bad_input_is_one_message_and_no_output(case, needle, run_dir, clips, tmp_path, cli):
+    content, ckpt, out = clips["neutral"], run_dir, tmp_path / "o" / "x.bvh"
     if case == "missing content":
         content = tmp_path / "nope.bvh"
     elif case == "not a run":  # checkpoints without their config.json
         ckpt = tmp_path / "bare"
-        shutil.copytree(tiny_run / "checkpoints", ckpt / "checkpoints")
+        shutil.copytree(run_dir / "checkpoints", ckpt / "checkpoints")
     elif case == "no checkpoint":
         ckpt = tmp_path / "empty"
         ckpt.mkdir()
         for name in ("config.json", "dataset.json"):
-            (ckpt / name).write_bytes((tiny_run / name).read_bytes())
+            (ckpt / name).write_bytes((run_dir / name).read_bytes())
     elif case == "short clip":
         content = tmp_path / "short.bvh"
         bvh.write(content, bvh.select_frames(bvh.read(clips["neutral"]), slice(0, 5)))
@@ -351,21 +348,21 @@ def test_stylize_bad_input_is_one_message_and_no_output(case, needle, tiny_run, 
     assert not (tmp_path / "o").exists() or not any((tmp_path / "o").iterdir())
 
 
-def test_step_picks_a_checkpoint_of_the_run(tiny_run, clips, tmp_path, cli):
+def test_step_picks_a_checkpoint_of_the_run(run_dir, clips, tmp_path, cli):
     predicted = {}
     for step in (2, 4, None):
         out = tmp_path / f"step{step}.bvh"
         args = ["--step", step] if step is not None else []
-        proc = cli("stylize", "--ckpt", tiny_run, *args, "--content", clips["neutral"], "--style", clips["angry"],
+        proc = cli("stylize", "--ckpt", run_dir, *args, "--content", clips["neutral"], "--style", clips["angry"],
                    "--out", out, "--ik-steps", 0)
         assert proc.returncode == 0, proc.stderr
         assert f"(step {step or 4})" in proc.stdout
         predicted[step] = np.load(out.with_suffix(".npy"))
     np.testing.assert_array_equal(predicted[None], predicted[4])  # the latest by default
     assert np.abs(predicted[2] - predicted[4]).max() > 1e-4
-    proc = cli("generate", "--ckpt", tiny_run, "--step", 3, "--action", "walk", "--out", tmp_path / "g")
+    proc = cli("generate", "--ckpt", run_dir, "--step", 3, "--action", "walk", "--out", tmp_path / "g")
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
-    assert proc.stderr.strip() == f"error: {tiny_run}: has no checkpoint of step 3; its steps are 2, 4"
+    assert proc.stderr.strip() == f"error: {run_dir}: has no checkpoint of step 3; its steps are 2, 4"
     assert not (tmp_path / "g").exists()
 
 
@@ -379,11 +376,11 @@ def _renamed(path, folder):
     return renamed, mapping
 
 
-def test_joint_map_files_for_content_and_style(tiny_run, clips, tmp_path, cli):
+def test_joint_map_files_for_content_and_style(run_dir, clips, tmp_path, cli):
     content, content_map = _renamed(clips["neutral"], tmp_path)
     style, style_map = _renamed(clips["angry"], tmp_path)
     plain, mapped = tmp_path / "plain.bvh", tmp_path / "mapped.bvh"
-    common = ("--ckpt", tiny_run, "--ik-steps", 0)
+    common = ("--ckpt", run_dir, "--ik-steps", 0)
     assert cli("stylize", *common, "--content", clips["neutral"], "--style", clips["angry"],
                "--out", plain).returncode == 0
     proc = cli("stylize", *common, "--content", content, "--content-map", content_map, "--style", style,
@@ -408,18 +405,18 @@ def test_joint_map_files_for_content_and_style(tiny_run, clips, tmp_path, cli):
     assert f"{bad}: Tail are not model joints" in proc.stderr
 
 
-def test_generate_unknown_action_lists_the_valid_ones(tiny_run, clips, tmp_path, cli):
-    proc = cli("generate", "--ckpt", tiny_run, "--action", "fly", "--out", tmp_path / "g")
+def test_generate_unknown_action_lists_the_valid_ones(run_dir, clips, tmp_path, cli):
+    proc = cli("generate", "--ckpt", run_dir, "--action", "fly", "--out", tmp_path / "g")
     assert proc.returncode == 2
     assert "unknown action 'fly'" in proc.stderr and "walk" in proc.stderr and "kick" in proc.stderr
     assert not (tmp_path / "g").exists()
 
 
-def test_stylize_real_clip_with_a_100style_reference(tiny_run, tmp_path, cli):
+def test_stylize_real_clip_with_a_100style_reference(run_dir, tmp_path, cli):
     content = data_dir("xia") / "neutral_01_000.bvh"
     reference = data_dir("100style") / "angry_reference.bvh"
     out = tmp_path / "x.bvh"
-    proc = cli("stylize", "--ckpt", tiny_run, "--content", content, "--style", reference, "--out", out,
+    proc = cli("stylize", "--ckpt", run_dir, "--content", content, "--style", reference, "--out", out,
                 "--ik-steps", 100)
     assert proc.returncode == 0, proc.stderr
     assert bvh.read(out).num_frames == bvh.read(content).num_frames
