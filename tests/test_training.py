@@ -326,3 +326,25 @@ def test_action_frames_are_the_median_valid_frames_of_each_actions_training_wind
     assert run_files.action_frames(ds) == {"walk": 32, "punch": 22, "kick": 32}
     ds.train_indices = np.array([0, 1])
     assert run_files.action_frames(ds) == {"walk": 32}  # no training window, no record
+
+
+def test_progress_bar_only_on_a_terminal_and_when_asked(monkeypatch):
+    import io
+
+    from jaxstyle.progress import Progress
+
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+
+    monkeypatch.setattr(sys, "stderr", io.StringIO())
+    assert not Progress(5).shown  # a log file or pipe: no bar, and update/close do nothing
+    Progress(5).update(2, "loss 1")
+    monkeypatch.setattr(sys, "stderr", Terminal())
+    assert not Progress(5, enabled=False).shown
+    bar = Progress(5, initial=1, desc="replications", unit="replication")
+    assert bar.shown
+    bar.update(2, "loss 0.5")
+    assert bar.bar.n == 3 and bar.bar.postfix == "loss 0.5"
+    bar.close()
+    assert "replications" in sys.stderr.getvalue() and "3/5" in sys.stderr.getvalue()

@@ -34,6 +34,7 @@ from flax import nnx
 from jaxstyle import batching, skeleton
 from jaxstyle.data import MotionDataset
 from jaxstyle.evaluation.gru import GRUClassifier
+from jaxstyle.progress import Progress
 from jaxstyle.evaluation.stgcn import STGCN
 from jaxstyle.training.run_files import RunError
 
@@ -155,7 +156,7 @@ def train_evaluator(name: str, ds: MotionDataset, cfg, progress: bool = True) ->
 
     steps = int(section.steps)
     batches = _balanced_batches(labels, ds.train_indices, int(section.batch_size), int(cfg.seed))
-    bar = _bar(steps, f"training evaluator {name}", progress)
+    bar = Progress(steps, progress, desc=f"training evaluator {name}")
     start = time.perf_counter()
     key = jax.random.key(int(cfg.seed))
     loss = float("nan")
@@ -163,12 +164,8 @@ def train_evaluator(name: str, ds: MotionDataset, cfg, progress: bool = True) ->
         idx = next(batches)
         params, rest, opt_state, loss = step(params, rest, opt_state, ds.motion(idx), lengths[idx], labels[idx],
                                              jax.random.fold_in(key, i))
-        if bar is not None:
-            bar.update(1)
-            if i % 20 == 0:
-                bar.set_postfix_str(f"loss {float(loss):.3f}", refresh=False)
-    if bar is not None:
-        bar.close()
+        bar.update(1, f"loss {float(loss):.3f}" if bar.shown and i % 20 == 0 else "")
+    bar.close()
     evaluator = Evaluator(name, eval_graphdef, params, rest, {})
     val_acc = accuracy_on(evaluator, ds, ds.val_indices)
     train_acc = accuracy_on(evaluator, ds, ds.train_indices)
@@ -195,14 +192,6 @@ def accuracy_on(evaluator: Evaluator, ds: MotionDataset, indices: np.ndarray, se
     motion = ds.normalize(ds.windows[indices])
     _, logits = evaluator.predict(motion, ds.lengths[indices], jax.random.key(seed))
     return float((logits.argmax(-1) == labels[indices]).mean())
-
-
-def _bar(total: int, desc: str, enabled: bool):
-    import sys
-    if not enabled or not sys.stderr.isatty():
-        return None
-    from tqdm import tqdm
-    return tqdm(total=total, desc=desc, unit="step", dynamic_ncols=True)
 
 
 # ----------------------------------------------------------------------------

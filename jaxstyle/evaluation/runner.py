@@ -15,6 +15,7 @@ from jaxstyle.data import cache
 from jaxstyle.evaluation import evaluators as evaluators_lib
 from jaxstyle.evaluation import metrics, protocol, report
 from jaxstyle.evaluation.statistics import summarize
+from jaxstyle.progress import Progress
 from jaxstyle.training.logs import quiet_libraries
 from jaxstyle.training.run_files import RunError
 
@@ -61,27 +62,8 @@ def evaluate(ckpt: str | pathlib.Path, cfg, cache_dir: str | None = None, data_d
     evaluator_seconds = time.perf_counter() - t0
     ctx = protocol.Context(run, ds, evs, cfg)
     n = int(cfg.replications)
-    gen_reps, tr_reps, gt_reps = [], [], []
-    confusion = {"cra": np.zeros((len(ds.actions),) * 2, np.int64), "sra": np.zeros((len(ds.styles),) * 2, np.int64)}
     t1 = time.perf_counter()
-    bar = evaluators_lib._bar(n, "replications", progress)
-    for r in range(n):
-        if run.has("generator"):
-            gen_reps.append(protocol.generation_replication(ctx, r))
-        if run.has("stylizer"):
-            values, preds = protocol.transfer_replication(ctx, r)
-            tr_reps.append(values)
-            confusion["cra"] += metrics.confusion(preds["cra_pred"], preds["cra_true"], len(ds.actions))
-            confusion["sra"] += metrics.confusion(preds["sra_pred"], preds["sra_true"], len(ds.styles))
-            gt = protocol.ground_truth_replication(ctx, r)
-            if gt is not None:
-                gt_reps.append(gt)
-        if bar is not None:
-            bar.update(1)
-        else:
-            logging.info("replication %d/%d done", r + 1, n)
-    if bar is not None:
-        bar.close()
+    gen_reps, tr_reps, gt_reps, confusion = _replications(ctx, n, progress)
     results: dict[str, Any] = {
         "checkpoint": str(ckpt), "step": run.step, "dataset": ds.spec.dataset, "dataset_key": ds.key,
         "synthetic": ds.spec.dataset == "synthetic", "replications": n, "height": ds.height,
@@ -105,6 +87,30 @@ def evaluate(ckpt: str | pathlib.Path, cfg, cache_dir: str | None = None, data_d
     if write:
         write_outputs(results, ctx)
     return results
+
+
+def _replications(ctx: protocol.Context, n: int, progress: bool):
+    """The per-replication values of generation, transfer and ground truth, and the summed confusion."""
+    ds, run = ctx.ds, ctx.run
+    gen_reps, tr_reps, gt_reps = [], [], []
+    confusion = {"cra": np.zeros((len(ds.actions),) * 2, np.int64), "sra": np.zeros((len(ds.styles),) * 2, np.int64)}
+    bar = Progress(n, progress, desc="replications", unit="replication")
+    for r in range(n):
+        if run.has("generator"):
+            gen_reps.append(protocol.generation_replication(ctx, r))
+        if run.has("stylizer"):
+            values, preds = protocol.transfer_replication(ctx, r)
+            tr_reps.append(values)
+            confusion["cra"] += metrics.confusion(preds["cra_pred"], preds["cra_true"], len(ds.actions))
+            confusion["sra"] += metrics.confusion(preds["sra_pred"], preds["sra_true"], len(ds.styles))
+            gt = protocol.ground_truth_replication(ctx, r)
+            if gt is not None:
+                gt_reps.append(gt)
+        bar.update(1)
+        if not bar.shown:
+            logging.info("replication %d/%d done", r + 1, n)
+    bar.close()
+    return gen_reps, tr_reps, gt_reps, confusion
 
 
 def write_outputs(results: dict[str, Any], ctx: protocol.Context) -> None:

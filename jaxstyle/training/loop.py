@@ -24,6 +24,7 @@ import numpy as np
 from absl import logging
 
 from jaxstyle import compilation, contacts, data
+from jaxstyle.progress import Progress
 from jaxstyle.data import augment, pairs
 from jaxstyle.data.sampler import BalancedSampler
 from jaxstyle.models import ModelConfig
@@ -32,7 +33,7 @@ from jaxstyle.training.checkpoint import Checkpoints
 from jaxstyle.training.feature_eval import feature_separation
 from jaxstyle.training.logs import quiet_libraries
 from jaxstyle.training.losses_config import LossConfig
-from jaxstyle.training.metrics import MetricsWriter, Progress, format_terms, plot_loss_curves
+from jaxstyle.training.metrics import MetricsWriter, format_terms, plot_loss_curves
 from jaxstyle.training.steps import cross_partner, train_chunk_for
 
 
@@ -158,7 +159,7 @@ def _setup(config: ml_collections.ConfigDict, workdir: pathlib.Path) -> _Session
         pair_table=pairs.pair_table(ds) if "stylizer" in branches and loss_cfg.pair else None,
         foot_contacts="stylizer" in branches and bool(loss_cfg.foot_contact),
         writer=MetricsWriter(workdir, enabled=jax.process_index() == 0),
-        progress=Progress(int(tc.num_steps), start, bool(tc.progress_bar) and jax.process_index() == 0))
+        progress=Progress(int(tc.num_steps), bool(tc.progress_bar) and jax.process_index() == 0, initial=start))
 
 
 def _restore(ckpt: Checkpoints, train_state: dict[str, Any], mesh) -> tuple[int, dict[str, Any]]:

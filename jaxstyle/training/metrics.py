@@ -1,10 +1,9 @@
-"""What a run reports: log lines, metrics.jsonl, a progress bar on a terminal, a loss-curve plot."""
+"""What a run reports: log lines, metrics.jsonl and a loss-curve plot (the progress bar: jaxstyle.progress)."""
 
 from __future__ import annotations
 
 import json
 import pathlib
-import sys
 import time
 
 from absl import logging
@@ -41,29 +40,6 @@ def format_terms(values: dict[str, float]) -> str:
             continue
         branches.setdefault(branch, []).append(f"{term} {value:.4g}")
     return " | ".join(f"{b}: {' '.join(t)}" for b, t in branches.items())
-
-
-class Progress:
-    """A tqdm bar when stderr is a terminal (and enabled), else nothing."""
-
-    def __init__(self, total: int, initial: int, enabled: bool):
-        self.bar = None
-        if enabled and sys.stderr.isatty():
-            try:
-                from tqdm import tqdm
-                self.bar = tqdm(total=total, initial=initial, unit="step", dynamic_ncols=True)
-            except ImportError:  # tqdm is a dependency; stay quiet if it is missing
-                logging.info("tqdm is not installed: no progress bar")
-
-    def update(self, steps: int = 1, postfix: str = "") -> None:
-        if self.bar is not None:
-            self.bar.update(steps)
-            if postfix:
-                self.bar.set_postfix_str(postfix, refresh=False)
-
-    def close(self) -> None:
-        if self.bar is not None:
-            self.bar.close()
 
 
 def plot_loss_curves(records: list[dict], path: pathlib.Path) -> None:
