@@ -5,6 +5,11 @@ from __future__ import annotations
 import dataclasses
 from typing import Any
 
+from jaxstyle.config import base_config
+
+_CONFIG = base_config()  # the defaults' one home; joints, actions and styles come from the data
+_DEFAULTS = _CONFIG.model
+
 BLOCK_SETS = ("both", "spatial", "temporal")
 STYLE_SOURCES = ("reference", "label")
 INJECTIONS = ("adain", "residual")
@@ -16,23 +21,23 @@ class ModelConfig:
     """Sizes of every network; `blocks` selects SA+TA (paper), SA only or TA only (Table 5 a/b)."""
 
     joints: int = 21
-    frames: int = 32
-    dim: int = 64
-    depth: int = 2
-    heads: int = 4
-    mlp_ratio: int = 2
-    latent_dim: int = 64
-    decoder_bases: int = 16
+    frames: int = _CONFIG.data.window
+    dim: int = _DEFAULTS.dim
+    depth: int = _DEFAULTS.depth
+    heads: int = _DEFAULTS.heads
+    mlp_ratio: int = _DEFAULTS.mlp_ratio
+    latent_dim: int = _DEFAULTS.latent_dim
+    decoder_bases: int = _DEFAULTS.decoder_bases
     num_actions: int = 6
     num_styles: int = 8
-    blocks: str = "both"
-    layer_norm: bool = True
-    projection_head: bool = True
-    content_residual: bool = False
-    style_source: str = "reference"
-    injection: str = "adain"
-    output_residual: bool = False
-    style_pool: str = "joint"
+    blocks: str = _DEFAULTS.blocks
+    layer_norm: bool = _DEFAULTS.layer_norm
+    projection_head: bool = _DEFAULTS.projection_head
+    content_residual: bool = _DEFAULTS.content_residual
+    style_source: str = _DEFAULTS.style_source
+    injection: str = _DEFAULTS.injection
+    output_residual: bool = _DEFAULTS.output_residual
+    style_pool: str = _DEFAULTS.style_pool
     action_adversary: bool = False
 
     def __post_init__(self):

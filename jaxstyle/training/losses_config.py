@@ -7,46 +7,49 @@ from typing import Any
 
 import numpy as np
 
+from jaxstyle.config import base_config
 from jaxstyle.data.dataset import denormalize
+
+_DEFAULTS = base_config().loss  # the defaults' one home (the data's statistics are set by from_config)
 
 
 @dataclasses.dataclass(frozen=True)
 class LossConfig:
-    temperature: float = 0.8
-    recon: float = 1.0
-    style_con: float = 1.0
-    content_con: float = 1.0
-    content_pre: float = 0.0
-    style_swap: float = 0.0
-    pair: float = 0.0
-    style_cycle: float = 0.0
+    temperature: float = _DEFAULTS.temperature
+    recon: float = _DEFAULTS.recon
+    style_con: float = _DEFAULTS.style_con
+    content_con: float = _DEFAULTS.content_con
+    content_pre: float = _DEFAULTS.content_pre
+    style_swap: float = _DEFAULTS.style_swap
+    pair: float = _DEFAULTS.pair
+    style_cycle: float = _DEFAULTS.style_cycle
     # action_adversary > 0: a classifier reads the action from the style code through a gradient
     # reversal; the style extractor is pushed, with this weight, to make it fail.
-    action_adversary: float = 0.0
+    action_adversary: float = _DEFAULTS.action_adversary
     # style_consistency > 0: the content restyled with two references of one style and different
     # actions must come out the same (a style-disentanglement term).
-    style_consistency: float = 0.0
+    style_consistency: float = _DEFAULTS.style_consistency
     # style_class > 0: cross-entropy of the prototype code's style classifier (model.style_pool
     # "prototype") against each window's style label.
-    style_class: float = 0.0
-    velocity: float = 1.0
+    style_class: float = _DEFAULTS.style_class
+    velocity: float = _DEFAULTS.velocity
     # With file_units > 0, the stylizer's position losses weigh each coordinate of the model's
     # representation by its standard deviation (scale, set from the data): errors count as in
     # file units, so a root that drifts costs what it costs in the world, not 1/std of it.
-    file_units: float = 0.0
+    file_units: float = _DEFAULTS.file_units
     # With data.representation = "velocity" the root's x/z are steps; root_path weighs the error of
     # the path they sum to (the drift a step error causes), in the same units as the position terms.
-    root_path: float = 0.0
+    root_path: float = _DEFAULTS.root_path
     # foot_contact > 0: where the content's foot is planted (``jaxstyle.contacts``), the restyled
     # window's foot must not slide either, so its root has to travel as its legs step. Needs the
     # data's statistics (mean, std) and representation to turn model values into positions.
-    foot_contact: float = 0.0
+    foot_contact: float = _DEFAULTS.foot_contact
     representation: str = "local"
     mean: tuple[float, ...] = ()
     std: tuple[float, ...] = ()
     scale: tuple[float, ...] = ()
-    gen_recon: float = 1.0
-    kl: float = 1e-3
+    gen_recon: float = _DEFAULTS.gen_recon
+    kl: float = _DEFAULTS.kl
 
     @classmethod
     def from_config(cls, config: Any, std=None, mean=None) -> "LossConfig":
