@@ -8,8 +8,12 @@ of the same network shares one jitted object, which compiles once per input shap
 ``over_batches(call, *arrays, size=...)`` feeds the leading axis of the arrays
 to ``call`` in batches of ``size`` rows, the last one padded by repeating its
 last row, so that ``call`` sees a single shape however many rows there are.
-Every batch is dispatched before any result is fetched, so the host slices the
-next batch while the previous one runs.
+Without a size, the batch is ``bucket_size(rows)``: a power of two up to
+``BATCH`` (50 rows run as 64, not as 256), so a few shapes serve every count.
+A call that draws random numbers per batch (the generator's latent codes, the
+GRU evaluator's initial state) passes its size, because the draws follow the
+batches. Every batch is dispatched before any result is fetched, so the host
+slices the next batch while the previous one runs.
 """
 
 from __future__ import annotations
@@ -51,18 +55,28 @@ def even_size(rows: int, most: int = BATCH, multiple: int = 8) -> int:
     return min(most, -(-per // multiple) * multiple)
 
 
-def over_batches(call: Callable[..., Any], *arrays: np.ndarray, size: int = BATCH,
+def bucket_size(rows: int, most: int = BATCH) -> int:
+    """Rows per batch for `rows` rows: the power of two (at least 8) that holds them, up to `most`;
+    beyond `most`, the fewest near-equal batches, rounded up to a multiple of 32 (at most `most`)."""
+    if rows <= most:
+        return min(most, max(8, 1 << (max(rows, 1) - 1).bit_length()))
+    return even_size(rows, most, multiple=32)
+
+
+def over_batches(call: Callable[..., Any], *arrays: np.ndarray, size: int | None = None,
                  key: jax.Array | None = None) -> Any:
     """call(*batch) over fixed-size batches of the arrays' leading axis, concatenated (NumPy arrays).
 
     `call` returns an array or a pytree of arrays with the batch as leading axis.
     With `key`, call also gets a key of its own per batch: fold_in(key, batch number).
+    `size` None: ``bucket_size`` of the row count.
     """
-    if size < 1:
-        raise ValueError(f"the batch size must be positive, got {size}")
     n = len(arrays[0])
     if n == 0:
         raise ValueError("over_batches needs at least one row")
+    size = bucket_size(n) if size is None else size
+    if size < 1:
+        raise ValueError(f"the batch size must be positive, got {size}")
     outputs = []
     for number, start in enumerate(range(0, n, size)):
         parts = [np.asarray(a[start:start + size]) for a in arrays]

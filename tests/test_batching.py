@@ -48,6 +48,20 @@ def test_even_size_splits_into_the_fewest_near_equal_batches():
     assert batching.even_size(10, 4) == 4
 
 
+def test_bucket_size_is_a_power_of_two_up_to_the_batch_then_even_batches():
+    assert [batching.bucket_size(n, 256) for n in (1, 8, 9, 50, 64, 65, 256)] == [8, 8, 16, 64, 64, 128, 256]
+    assert batching.bucket_size(400, 256) == 224   # 2 x 224 rows for 400, not 2 x 256
+    assert batching.bucket_size(1000, 256) == 256
+
+
+def test_over_batches_without_a_size_uses_the_bucket():
+    seen = []
+    call = lambda x: (seen.append(len(x)), x * 3)[1]  # noqa: E731
+    out = batching.over_batches(call, np.arange(50.0))
+    np.testing.assert_array_equal(out, np.arange(50.0) * 3)
+    assert seen == [64]
+
+
 def test_model_call_is_shared_and_stylizer_features_match_a_direct_call():
     cfg = ModelConfig(frames=8, dim=16, depth=1, heads=2, latent_dim=8)
     graphdef, params = state.create("stylizer", cfg, 0)

@@ -93,10 +93,16 @@ class Evaluator:
         return KINDS[self.name][1]
 
     def predict(self, motion: np.ndarray, lengths: np.ndarray, key: jax.Array,
-                batch: int = batching.BATCH) -> tuple[np.ndarray, np.ndarray]:
-        """Features [N, F] and logits [N, C] of windows [N, T, J, 3] with valid lengths [N]."""
-        fn = _gru_predict if KINDS[self.name][0] == "gru" else _stgcn_predict
-        call = batching.bound(self.graphdef, fn, self.params, self.rest)
+                batch: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Features [N, F] and logits [N, C] of windows [N, T, J, 3] with valid lengths [N].
+
+        `batch` None: the GRU runs in batches of ``batching.BATCH`` (its initial state is drawn per
+        batch, so the batch decides the draws), the ST-GCN (deterministic) in ``bucket_size`` batches.
+        """
+        gru = KINDS[self.name][0] == "gru"
+        call = batching.bound(self.graphdef, _gru_predict if gru else _stgcn_predict, self.params, self.rest)
+        if batch is None and gru:
+            batch = batching.BATCH
         return batching.over_batches(call, motion, np.asarray(lengths, np.int32), size=batch, key=key)
 
 

@@ -105,7 +105,7 @@ def generation_replication(ctx: Context, r: int) -> dict[str, dict[str, float]]:
     gt1, gt2 = rng.permutation(train)[:n], rng.permutation(train)[:n]
     actions, styles, lengths, mask = ds.action[gt1], ds.style[gt1], ds.lengths[gt1], ds.mask[gt1]
     motion = batching.over_batches(lambda a, m, k: run.generate(a, k, m), actions, mask,
-                                   key=jax.random.fold_in(key, 0))
+                                   key=jax.random.fold_in(key, 0), size=batching.BATCH)  # draws per batch
     if run.has("stylizer"):
         by_style = _by_label(ds.style, train)
         refs = np.asarray([rng.choice(by_style[int(s)]) for s in styles])

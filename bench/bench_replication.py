@@ -1,0 +1,91 @@
+"""How long one replication of the evaluation protocol takes, by stage, with the batch sizes it uses and with
+every call padded to the full batch (``batching.BATCH`` rows, the protocol's sizes before bucketing).
+
+    python bench/bench_replication.py --ckpt runs/disentangle [--replications 3]
+
+Needs the run's evaluators in the cache (``python eval.py --ckpt DIR`` trains and keeps them). The two
+settings take turns, replication by replication, in one process; the first replication of each is the
+compiling one and is printed apart. It also checks that both settings give the same transfer predictions.
+Prints its figures; asserts nothing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import os
+import time
+
+import jax
+import numpy as np
+
+from jaxstyle import batching, inference
+from jaxstyle.data import cache
+from jaxstyle.evaluation import evaluators as evaluators_lib
+from jaxstyle.evaluation import protocol
+from jaxstyle.evaluation.config import eval_config
+
+_BUCKETED = batching.over_batches
+
+
+def _full_batches(call, *arrays, size=None, key=None):
+    return _BUCKETED(call, *arrays, size=size or batching.BATCH, key=key)
+
+
+def _context(ckpt: str) -> protocol.Context:
+    cfg = eval_config()
+    run = inference.load_run(ckpt)
+    ds = inference.load_dataset(run, None, None)
+    directory = evaluators_lib.default_directory(cache.default_cache_dir(), ds, cfg)
+    missing = [name for name in evaluators_lib.KINDS if not (directory / name).is_dir()]
+    if missing:
+        raise SystemExit(f"error: no cached evaluators {', '.join(missing)} in {directory}; "
+                         f"run python eval.py --ckpt {ckpt} first")
+    return protocol.Context(run, ds, evaluators_lib.get_evaluators(ds, cfg, directory, False), cfg)
+
+
+def _replication(ctx: protocol.Context, r: int) -> tuple[dict[str, float], np.ndarray]:
+    seconds = {}
+    start = time.perf_counter()
+    if ctx.run.has("generator"):
+        protocol.generation_replication(ctx, r)
+    seconds["generation"] = time.perf_counter() - start
+    start = time.perf_counter()
+    _, preds = protocol.transfer_replication(ctx, r) if ctx.run.has("stylizer") else ({}, {"sra_pred": np.zeros(0)})
+    seconds["transfer"] = time.perf_counter() - start
+    return seconds, np.concatenate([preds.get("cra_pred", np.zeros(0)), preds["sra_pred"]])
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--ckpt", required=True)
+    parser.add_argument("--replications", type=int, default=3)
+    args = parser.parse_args()
+    ctx = _context(args.ckpt)
+    times: dict[str, list[dict[str, float]]] = collections.defaultdict(list)
+    same = True
+    for r in range(args.replications):
+        preds = {}
+        for name, over in (("bucketed", _BUCKETED), ("full batches", _full_batches)):
+            batching.over_batches = over
+            try:
+                seconds, preds[name] = _replication(ctx, r)
+            finally:
+                batching.over_batches = _BUCKETED
+            times[name].append(seconds)
+        same &= bool(np.array_equal(preds["bucketed"], preds["full batches"]))
+    print(f"{args.ckpt}: {len(ctx.ds.val_indices)} validation windows, "
+          f"{protocol.generation_sample_count(ctx.ds, ctx.cfg)} generated per replication; "
+          f"load {os.getloadavg()[0]:.1f}; {jax.devices()[0].device_kind}")
+    for name, rows in times.items():
+        first, rest = rows[0], rows[1:] or rows
+        mean = {k: float(np.mean([row[k] for row in rest])) for k in first}
+        print(f"  {name:13s} first (compiles) {sum(first.values()):6.1f} s; then "
+              + ", ".join(f"{k} {v:.1f} s" for k, v in mean.items()) + f", total {sum(mean.values()):.1f} s")
+    ratio = sum(np.mean([row[k] for row in times["full batches"][1:] or times["full batches"]]) for k in first) / \
+        sum(np.mean([row[k] for row in times["bucketed"][1:] or times["bucketed"]]) for k in first)
+    print(f"  bucketed is {ratio:.2f}x as fast; transfer predictions identical: {same}")
+
+
+if __name__ == "__main__":
+    main()
