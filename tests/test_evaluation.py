@@ -472,6 +472,11 @@ def test_evaluator_predictions_do_not_depend_on_the_batch_size(evaluated):
     np.testing.assert_allclose(f_three, f_one, rtol=1e-5, atol=1e-5)
 
 
+# Two ways to the same stylized windows (standardised values of order 1): they run the network on
+# other batch shapes, so float32 sums may round apart by a few 1e-5.
+_SAME_WINDOWS = dict(rtol=1e-4, atol=1e-4)
+
+
 def test_deduplicated_transfer_equals_stylizing_every_pair(tiny_run):
     workdir, cache = tiny_run
     run = inference.load_run(workdir)
@@ -482,7 +487,7 @@ def test_deduplicated_transfer_equals_stylizing_every_pair(tiny_run):
     fast = protocol._stylize(ctx, content, ref)
     direct = run.stylize(ctx.motion(content), ds.mask[content], ctx.motion(ref), ds.mask[ref])
     assert fast.shape == direct.shape == (len(content), *ds.windows.shape[1:])
-    np.testing.assert_allclose(fast, direct, rtol=1e-4, atol=1e-5)
+    np.testing.assert_allclose(fast, direct, **_SAME_WINDOWS)
 
 
 def test_transfer_strength_blends_each_contents_own_code_with_the_references(tiny_run):
@@ -498,7 +503,7 @@ def test_transfer_strength_blends_each_contents_own_code_with_the_references(tin
         cfg.strength = strength
         got = protocol._stylize(ctx, content, ref)
         want = run.inject(ctx.motion(content), own + strength * (code - own), ds.mask[content])
-        np.testing.assert_allclose(got, want, rtol=1e-4, atol=1e-5)
+        np.testing.assert_allclose(got, want, **_SAME_WINDOWS)
     cfg.strength = -1.0
     with pytest.raises(ValueError, match="eval config strength -1.0: give a finite number >= 0"):
         runner.evaluate(workdir, cfg, cache_dir=str(cache), progress=False, write=False)
