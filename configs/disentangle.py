@@ -28,7 +28,8 @@ What it changes against the paper's model (configs/xia.py, configs/ablation.py:f
                           reference's pooled style features, so it holds what tells the styles apart
                           and none of the reference's action or posture (on Xia it raised transfer
                           CRA and SRA; on synthetic data it cost SRA, so the synthetic variants keep
-                          the per-joint code; RESULTS.md).
+                          the per-joint code; RESULTS.md). With it, loss.style_cycle and
+                          loss.style_swap are off: one code per style leaves them nothing to teach.
 The bound (synthetic only) replaces the reference by a learned code per style label and trains on
 the exact pairs alone: how well content + target style label -> true rendering can be learned here.
 """
@@ -40,8 +41,11 @@ RESTYLE = dict(
     model=dict(content_residual=True, injection="residual", output_residual=True),
     loss=dict(pair=1.0, style_cycle=1.0, style_swap=1.0, file_units=1.0),
 )
-# The style code of the Xia restyling model (the bundled one).
-PROTOTYPE = dict(model={**RESTYLE["model"], "style_pool": "prototype"}, loss={**RESTYLE["loss"], "style_class": 1.0})
+# The style code of the Xia restyling model (the bundled one). With one code per style, the swap term
+# would rebuild the content from its own code again, and the cycle term would pull towards a code the
+# classifier already picks: both off (on Xia: transfer SRA 46 against 42 with them; RESULTS.md).
+PROTOTYPE = dict(model={**RESTYLE["model"], "style_pool": "prototype"},
+                 loss={**RESTYLE["loss"], "style_class": 1.0, "style_cycle": 0.0, "style_swap": 0.0})
 VARIANTS = {
     "xia": ("xia.py", PROTOTYPE, True),
     "synthetic": ("quickstart.py", RESTYLE, False),

@@ -42,8 +42,11 @@ def test_restyling_variants(variant, dataset, generator):
     assert (model.style_source == "label") == (variant == "bound")
     if variant == "bound":
         assert loss.style_con == loss.style_cycle == loss.style_swap == 0.0
-    # Only the Xia model mixes learned style prototypes (on synthetic data it cost SRA).
+    # Only the Xia model mixes learned style prototypes (on synthetic data it cost SRA), and it trains
+    # without the style-cycle and swap terms; the synthetic restyling variants keep both.
     assert (model.style_pool == "prototype") == (loss.style_class > 0) == (variant == "xia")
+    if variant in ("xia", "synthetic", "unpaired"):
+        assert (loss.style_cycle > 0) == (loss.style_swap > 0) == (variant != "xia")
 
 
 def test_unknown_variant_is_named():
