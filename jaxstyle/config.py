@@ -65,6 +65,7 @@ def base_config() -> ml_collections.ConfigDict:
     c.loss.style_consistency = 0.0  # not in the paper: two references of one style, other actions, give one result
     c.loss.action_adversary = 0.0  # not in the paper: an action classifier on the style code, its gradient reversed
     c.loss.style_class = 0.0     # not in the paper: style classifier of model.style_pool="prototype" (cross-entropy)
+    c.loss.teacher_code = 0.0    # not in the paper: share of the reference's label code in training's prototype code
     c.loss.root_path = 0.0       # not in the paper: weight of the root's summed-up path error (data.representation="velocity")
     c.loss.velocity = 1.0        # weight of the velocity term inside both reconstruction losses
     c.loss.gen_recon = 1.0       # generator reconstruction

@@ -6,7 +6,7 @@ import numpy as np
 import optax
 import pytest
 
-from jaxstyle import data
+from jaxstyle import data, losses
 from jaxstyle.data import DataError, augment, pairs
 from jaxstyle.models import ModelConfig
 from jaxstyle.training import state
@@ -314,7 +314,33 @@ def test_prototype_code_is_the_style_table_mixed_by_the_classifiers_probabilitie
     assert float(jnp.abs(zeroed.style_code(sf, m)).max()) == 0.0
 
 
-def test_style_class_loss_needs_the_prototype_code(tiny_cache):
-    config = tiny_config(tiny_cache, **{"loss.style_class": 1.0})
-    with pytest.raises(ValueError, match="loss.style_class trains the style classifier of model.style_pool='prototype'"):
+def test_teacher_code_trains_with_the_labels_table_row_and_leaves_the_classifier_to_style_class():
+    cfg = ModelConfig(frames=8, dim=16, depth=1, heads=2, latent_dim=8, num_styles=3, style_pool="prototype")
+    graphdef, params = state.create("stylizer", cfg, 0)
+    from flax import nnx
+    model = nnx.merge(graphdef, params)
+    batch = _batch()
+    batch = {**batch, "style": batch["style"] % 3}
+    x, m = batch["motion"], batch["mask"]
+    cf = model.content_features(x, m)
+    for share in (1.0, 0.25):
+        loss_cfg = LossConfig(style_con=0.0, content_con=0.0, velocity=0.0, teacher_code=share)
+        _, terms = stylizer_loss(graphdef, params, batch, jax.random.key(0), loss_cfg)
+        code = share * model.label_code(batch["style"]) + (1 - share) * model.style_code(model.style_features(x, m), m)
+        expected = losses.reconstruction(model.inject(cf, code, m), x, m)
+        np.testing.assert_allclose(float(terms["recon"]), float(expected), rtol=1e-5)
+    # at 1 the reconstruction does not reach the classifier: only loss.style_class trains it
+    loss_cfg = LossConfig(style_con=0.0, content_con=0.0, teacher_code=1.0)
+    grads = jax.grad(lambda p: stylizer_loss(graphdef, p, batch, jax.random.key(0), loss_cfg)[0])(params)
+    assert float(jnp.abs(grads["style_classifier"]["kernel"][...]).max()) == 0.0
+    assert float(jnp.abs(grads["style_table"][...]).max()) > 0
+
+
+@pytest.mark.parametrize("term", ["style_class", "teacher_code"])
+def test_prototype_terms_need_the_prototype_code(tiny_cache, term):
+    config = tiny_config(tiny_cache, **{f"loss.{term}": 1.0})
+    with pytest.raises(ValueError, match=f"loss.{term} acts on the style code of model.style_pool='prototype'"):
+        ModelConfig.from_config(config)
+    config = tiny_config(tiny_cache, **{"model.style_pool": "prototype", "loss.teacher_code": 1.5})
+    with pytest.raises(ValueError, match="loss.teacher_code is a share of the label's code, from 0 to 1; got 1.5"):
         ModelConfig.from_config(config)

@@ -71,11 +71,16 @@ class ModelConfig:
     def from_config(cls, config: Any) -> "ModelConfig":
         """From a training config: its `model` section, the data window length, and whether
         loss.action_adversary asks for the adversarial action classifier (loss.style_class, the
-        prototype code's classifier loss, needs model.style_pool="prototype")."""
+        prototype code's classifier loss, and loss.teacher_code need model.style_pool="prototype")."""
         fields = {f.name for f in dataclasses.fields(cls)} - {"action_adversary"}
         values = {k: config.model[k] for k in config.model.keys() if k in fields}
         adversary = float(config.loss.get("action_adversary", 0.0)) > 0
-        if float(config.loss.get("style_class", 0.0)) > 0 and values.get("style_pool") != "prototype":
-            raise ValueError("loss.style_class trains the style classifier of model.style_pool='prototype'; "
-                             "set that pool or switch the loss off")
+        for term in ("style_class", "teacher_code"):
+            if float(config.loss.get(term, 0.0)) > 0 and values.get("style_pool") != "prototype":
+                raise ValueError(f"loss.{term} acts on the style code of model.style_pool='prototype' (loss.style_class "
+                                 "trains its classifier, loss.teacher_code feeds it the label's code); set that "
+                                 "pool or switch the term off")
+        teacher = float(config.loss.get("teacher_code", 0.0))
+        if not 0.0 <= teacher <= 1.0:
+            raise ValueError(f"loss.teacher_code is a share of the label's code, from 0 to 1; got {teacher}")
         return cls(frames=int(config.data.window), action_adversary=adversary, **values)

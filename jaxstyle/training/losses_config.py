@@ -32,6 +32,11 @@ class LossConfig:
     # style_class > 0: cross-entropy of the prototype code's style classifier (model.style_pool
     # "prototype") against each window's style label.
     style_class: float = _DEFAULTS.style_class
+    # teacher_code t > 0 (model.style_pool "prototype"): the stylizer's terms use
+    # t * (the table's code of the reference's style label) + (1 - t) * (the classifier's mixture);
+    # at 1 the injector and the table learn as the label-conditioned bound does, and the classifier
+    # learns from loss.style_class alone. Inference always uses the mixture.
+    teacher_code: float = _DEFAULTS.teacher_code
     velocity: float = _DEFAULTS.velocity
     # With file_units > 0, the stylizer's position losses weigh each coordinate of the model's
     # representation by its standard deviation (scale, set from the data): errors count as in

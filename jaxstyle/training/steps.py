@@ -54,6 +54,8 @@ def stylizer_loss(graphdef: nnx.GraphDef, params: nnx.State, batch: Batch, key: 
     sf = model.style_features(x, m)
     cf = model.content_features(x, m)
     code = model.label_code(batch["style"]) if model.label_conditioned else model.style_code(sf, m)
+    if cfg.teacher_code:  # the prototype code: its table row of each reference's own label, mixed in
+        code = cfg.teacher_code * model.label_code(batch["style"]) + (1.0 - cfg.teacher_code) * code
     scale = cfg.position_scale(x.shape[2])
     terms = {"recon": losses.reconstruction(model.inject(cf, code, m), x, m, cfg.velocity, scale, cfg.root_path)}
     total = cfg.recon * terms["recon"]
