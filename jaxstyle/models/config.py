@@ -77,9 +77,9 @@ class ModelConfig:
         adversary = float(config.loss.get("action_adversary", 0.0)) > 0
         for term in ("style_class", "teacher_code"):
             if float(config.loss.get(term, 0.0)) > 0 and values.get("style_pool") != "prototype":
-                raise ValueError(f"loss.{term} acts on the style code of model.style_pool='prototype' (loss.style_class "
-                                 "trains its classifier, loss.teacher_code feeds it the label's code); set that "
-                                 "pool or switch the term off")
+                raise ValueError(f"loss.{term} acts on the style code of model.style_pool='prototype' "
+                                 "(loss.style_class trains its classifier, loss.teacher_code feeds it the "
+                                 "label's code); set that pool or switch the term off")
         teacher = float(config.loss.get("teacher_code", 0.0))
         if not 0.0 <= teacher <= 1.0:
             raise ValueError(f"loss.teacher_code is a share of the label's code, from 0 to 1; got {teacher}")

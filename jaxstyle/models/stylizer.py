@@ -70,7 +70,8 @@ class Stylizer(nnx.Module):
         return self.label_source
 
     def label_code(self, labels: jax.Array) -> jax.Array:
-        """The learned style codes [B, J, D] of style labels [B] (label-conditioned stylizers only)."""
+        """The learned style codes [B, J, D] of style labels [B] (label-conditioned stylizers, and the
+        prototype code's table rows)."""
         return self.style_table[...][labels]
 
     def style_features(self, x: jax.Array, mask: jax.Array | None = None) -> jax.Array:
