@@ -6,8 +6,6 @@ import json
 import pathlib
 import time
 
-from absl import logging
-
 
 class MetricsWriter:
     """Appends one JSON object per line to <workdir>/metrics.jsonl (process 0 only)."""
