@@ -45,15 +45,18 @@ def _context(ckpt: str) -> protocol.Context:
 
 
 def _replication(ctx: protocol.Context, r: int) -> tuple[dict[str, float], np.ndarray]:
-    seconds = {}
+    """Seconds of each half of replication `r`, and its transfer predictions (CRA's, then SRA's)."""
+    seconds, preds = {}, np.zeros(0, np.int64)
     start = time.perf_counter()
     if ctx.run.has("generator"):
         protocol.generation_replication(ctx, r)
     seconds["generation"] = time.perf_counter() - start
     start = time.perf_counter()
-    _, preds = protocol.transfer_replication(ctx, r) if ctx.run.has("stylizer") else ({}, {"sra_pred": np.zeros(0)})
+    if ctx.run.has("stylizer"):
+        _, found = protocol.transfer_replication(ctx, r)
+        preds = np.concatenate([found["cra_pred"], found["sra_pred"]])
     seconds["transfer"] = time.perf_counter() - start
-    return seconds, np.concatenate([preds.get("cra_pred", np.zeros(0)), preds["sra_pred"]])
+    return seconds, preds
 
 
 def main() -> None:
@@ -77,14 +80,15 @@ def main() -> None:
     print(f"{args.ckpt}: {len(ctx.ds.val_indices)} validation windows, "
           f"{protocol.generation_sample_count(ctx.ds, ctx.cfg)} generated per replication; "
           f"load {os.getloadavg()[0]:.1f}; {jax.devices()[0].device_kind}")
+    totals = {}
     for name, rows in times.items():
-        first, rest = rows[0], rows[1:] or rows
+        first, rest = rows[0], rows[1:] or rows  # the first replication compiles
         mean = {k: float(np.mean([row[k] for row in rest])) for k in first}
+        totals[name] = sum(mean.values())
         print(f"  {name:13s} first (compiles) {sum(first.values()):6.1f} s; then "
-              + ", ".join(f"{k} {v:.1f} s" for k, v in mean.items()) + f", total {sum(mean.values()):.1f} s")
-    ratio = sum(np.mean([row[k] for row in times["full batches"][1:] or times["full batches"]]) for k in first) / \
-        sum(np.mean([row[k] for row in times["bucketed"][1:] or times["bucketed"]]) for k in first)
-    print(f"  bucketed is {ratio:.2f}x as fast; transfer predictions identical: {same}")
+              + ", ".join(f"{k} {v:.1f} s" for k, v in mean.items()) + f", total {totals[name]:.1f} s")
+    print(f"  bucketed is {totals['full batches'] / totals['bucketed']:.2f}x as fast; "
+          f"transfer predictions identical: {same}")
 
 
 if __name__ == "__main__":
