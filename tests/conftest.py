@@ -16,6 +16,10 @@ if "JAX_COMPILATION_CACHE_DIR" not in os.environ:
     # and the train.py / eval.py subprocesses, are read back instead of compiled again
     _XLA_CACHE = tempfile.mkdtemp(prefix="jaxstyle-tests-xla-")
     os.environ["JAX_COMPILATION_CACHE_DIR"] = _XLA_CACHE
+    # every program, however quick to compile (JAX's default keeps only those over a second: at level 0
+    # that is almost none of the tests' programs)
+    os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS", "0")
+    os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_ENTRY_SIZE_BYTES", "0")
     atexit.register(shutil.rmtree, _XLA_CACHE, True)
 
 import pathlib  # noqa: E402

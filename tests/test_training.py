@@ -287,9 +287,8 @@ def _partial(workdir):
 def test_sigkill_after_a_checkpoint_and_during_a_save_resumes_bit_identically(cache, tmp_path):
     straight, broken = tmp_path / "straight", tmp_path / "broken"
     train(tiny_config(cache, **{"train.num_steps": 8}), straight)
-    # the three processes share compiled programs through a cache of their own
-    env = {**os.environ, "JAX_COMPILATION_CACHE_DIR": str(tmp_path / "xla"),
-           "JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS": "0"}
+    # the processes read the programs the straight run compiled from the session's compilation cache
+    env = dict(os.environ)
     assert _kill_when(_train_process(broken, cache, env), lambda: bool(_complete_steps(broken)))
     resumed_from = [max(_complete_steps(broken))]
     # During a save: killed while orbax still writes a checkpoint (its temporary folder exists).
