@@ -159,6 +159,9 @@ def test_comparison_with_unavailable_entries_says_why():
     assert "0 and" not in sra and "3 and 0" in sra
     cra = next(line for line in text.splitlines() if line.startswith("CRA"))
     assert " 0.000 " in cra and "1.0" in cra  # identical samples: t = 0, p = 1
+    # both forms say what the samples are: a checkpoint's replications, not training runs with other seeds
+    assert text.splitlines()[1] == report.SCOPE and "other seeds" in report.SCOPE
+    assert report.SCOPE in report.comparison_tables("a", base, [("b", other)], markdown=True)
 
 
 @pytest.mark.parametrize("seed", range(4))
@@ -372,7 +375,7 @@ def _tiny_eval_flags(folder, cache):
 def _comparison_rows(stdout: str) -> list[list[str]]:
     """The cells of every row of the printed Tables 3-4, in order (generation, then transfer: both
     have an "SRA %" row, so a row is known by its place, not by its title)."""
-    lines = stdout.split("Tables 3-4", 1)[1].split("Table 5 layout", 1)[0].strip().splitlines()[3:]
+    lines = stdout.split("Tables 3-4", 1)[1].split("Table 5 layout", 1)[0].strip().splitlines()[4:]
     return [re.split(r"\s{2,}", line.strip()) for line in lines if line.strip()]
 
 

@@ -78,6 +78,12 @@ def tables(results: dict[str, Any], markdown: bool = False) -> str:
     return "\n\n".join(out)
 
 
+# What the t-tests compare: the evaluation's replications of two trained checkpoints, not two training runs.
+SCOPE = ("The samples are each checkpoint's evaluation replications (new draws of motions, pairs and "
+         "references), so p says these two checkpoints differ; it does not hold the spread between training "
+         "runs of one config with other seeds, which can be larger (RESULTS.md).")
+
+
 def comparison_tables(base_name: str, base: dict, others: list[tuple[str, dict]], markdown: bool = False) -> str:
     """Paper Tables 3-4 (Welch's t, df, p, Cohen's d, Bonferroni) and Table 5 (CRA/SRA per checkpoint)."""
     from jaxstyle.evaluation.statistics import finite_values, welch
@@ -105,12 +111,13 @@ def comparison_tables(base_name: str, base: dict, others: list[tuple[str, dict]]
     title = (f"Tables 3-4 - {base_name} against {m} other checkpoint(s): two-sided Welch's t-test, "
              f"Bonferroni threshold 0.05/{m}")
     if markdown:
-        lines += [f"**{title}**", "", "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+        lines += [f"**{title}**", "", SCOPE, "", "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
         lines += ["| " + " | ".join(r) + " |" for r in rows]
     else:
         widths = [max(len(r[i]) for r in [header] + rows) for i in range(len(header))]
         fmt = "  ".join(f"{{:<{w}}}" for w in widths)
-        lines += [title, fmt.format(*header), "  ".join("-" * w for w in widths)] + [fmt.format(*r) for r in rows]
+        lines += [title, SCOPE, fmt.format(*header), "  ".join("-" * w for w in widths)]
+        lines += [fmt.format(*r) for r in rows]
     t5 = [(name, (res.get("transfer") or {}).get("model") or {}) for name, res in [(base_name, base)] + others]
     real = (base.get("transfer") or {}).get("real")
     if real:

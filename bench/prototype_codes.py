@@ -1,0 +1,91 @@
+"""Where a prototype-code run loses transfer SRA: the injector, or the classifier that picks the code.
+
+    python bench/prototype_codes.py --ckpt runs/disentangle [--ckpt runs/xia-proto-seed1 ...]
+
+For runs trained with model.style_pool "prototype" (the bundled restyling
+model's code): the style code of a reference is the style table mixed by a
+linear classifier's probabilities of that reference. This prints, per run and
+for one replication of the evaluation's transfer pairs (eval.py's Table 2 on
+the validation split, with the run's cached evaluators):
+
+* the classifier's accuracy on the validation windows, and on the references
+  the pairs actually use (each target style draws its references from that
+  style's validation windows, so a style with one validation window puts the
+  same reference into every one of its pairs);
+* transfer CRA and SRA with the code eval.py uses (the classifier's mixture),
+  and with the table row of each reference's own style label instead (what the
+  injector does when the code is right; the label-conditioned bound is trained
+  to use exactly such a row).
+
+A run with another style code prints only its eval.py figures. Prints figures
+only; it asserts nothing.
+"""
+
+import argparse
+import pathlib
+import sys
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
+
+import numpy as np  # noqa: E402
+
+from jaxstyle import inference  # noqa: E402
+from jaxstyle.data import cache  # noqa: E402
+from jaxstyle.evaluation import config as eval_config  # noqa: E402
+from jaxstyle.evaluation import evaluators, protocol  # noqa: E402
+from jaxstyle.training import state  # noqa: E402
+
+
+def _classifier_predictions(run, ds, windows: np.ndarray) -> np.ndarray:
+    """The prototype classifier's style for each window (argmax of its logits)."""
+    model = state.merge(run.graphdefs["stylizer"], run.params["stylizer"])
+    x, m = ds.normalize(ds.windows[windows]), ds.mask[windows]
+    return np.asarray(model.style_logits(model.style_features(x, m), m)).argmax(-1)
+
+
+def measure(ckpt: str, cfg, replication: int) -> dict:
+    run = inference.load_run(ckpt)
+    ds = inference.load_dataset(run, None, None)
+    folder = evaluators.default_directory(pathlib.Path(run.config.get("cache_dir") or cache.default_cache_dir()),
+                                          ds, cfg)
+    ctx = protocol.Context(run, ds, evaluators.get_evaluators(ds, cfg, folder, False), cfg)
+    res, _ = protocol.transfer_replication(ctx, replication)
+    row = {"mixture": (res["model"]["cra"], res["model"]["sra"])}
+    if run.config.model.get("style_pool") != "prototype" or run.label_conditioned:
+        return row
+    val = ds.val_indices
+    predicted = dict(zip(val.tolist(), _classifier_predictions(run, ds, val).tolist()))
+    _, refs, _ = protocol.transfer_pairs(ds, np.random.default_rng(1000 + replication), int(cfg.transfer_contents))
+    row["classifier_val"] = float(np.mean([predicted[int(w)] == ds.style[w] for w in val]))
+    row["classifier_refs"] = float(np.mean([predicted[int(w)] == ds.style[w] for w in refs]))
+    row["val_windows_per_style"] = np.bincount(ds.style[val], minlength=len(ds.styles)).tolist()
+    with run.config.unlocked():  # the run's style code now reads the reference's label row
+        run.config.model.style_source = "label"
+    res, _ = protocol.transfer_replication(ctx, replication)
+    row["label_row"] = (res["model"]["cra"], res["model"]["sra"])
+    return row
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--ckpt", action="append", required=True)
+    parser.add_argument("--replication", type=int, default=0)
+    args = parser.parse_args()
+    cfg = eval_config.eval_config()
+    print("run | classifier right: val windows, pairs' references | CRA / SRA %: classifier's code, "
+          "reference's label row")
+    for ckpt in args.ckpt:
+        row = measure(ckpt, cfg, args.replication)
+        cra, sra = row["mixture"]
+        text = f"{ckpt} | "
+        if "label_row" in row:
+            text += f"{row['classifier_val']:.0%}, {row['classifier_refs']:.1%} | "
+            text += f"{100 * cra:.2f} / {100 * sra:.2f}, {100 * row['label_row'][0]:.2f} / {100 * row['label_row'][1]:.2f}"
+            text += f"  (validation windows per style {row['val_windows_per_style']})"
+        else:
+            text += f"- | {100 * cra:.2f} / {100 * sra:.2f} (not a prototype code)"
+        print(text, flush=True)
+
+
+if __name__ == "__main__":
+    main()
