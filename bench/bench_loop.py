@@ -17,7 +17,6 @@ figures only; it asserts nothing about time.
 
 import argparse
 import importlib.util
-import json
 import pathlib
 import statistics
 import sys
@@ -30,6 +29,7 @@ import jax  # noqa: E402
 import numpy as np  # noqa: E402
 
 from jaxstyle.training import loop  # noqa: E402
+from jaxstyle.training.metrics import MetricsWriter  # noqa: E402
 
 
 def _config(path: str, data_dir: str, steps: int, log_every: int, stylizer_only: bool):
@@ -50,8 +50,7 @@ def _config(path: str, data_dir: str, steps: int, log_every: int, stylizer_only:
 
 
 def _logged_rates(workdir: pathlib.Path) -> list[float]:
-    records = [json.loads(line) for line in (workdir / "metrics.jsonl").read_text().splitlines()]
-    return [r["steps_per_sec"] for r in records if "steps_per_sec" in r]
+    return [r["steps_per_sec"] for r in MetricsWriter(workdir).read() if "steps_per_sec" in r]
 
 
 def _jitted_rate(config, workdir: pathlib.Path, chunks: int) -> tuple[float, int]:

@@ -20,9 +20,8 @@ import jax
 import numpy as np
 
 from jaxstyle import batching, inference
-from jaxstyle.data import cache
 from jaxstyle.evaluation import evaluators as evaluators_lib
-from jaxstyle.evaluation import protocol
+from jaxstyle.evaluation import protocol, runner
 from jaxstyle.evaluation.config import eval_config
 
 _BUCKETED = batching.over_batches
@@ -36,7 +35,7 @@ def _context(ckpt: str) -> protocol.Context:
     cfg = eval_config()
     run = inference.load_run(ckpt)
     ds = inference.load_dataset(run, None, None)
-    directory = evaluators_lib.default_directory(cache.default_cache_dir(), ds, cfg)
+    directory = runner.evaluators_directory(run, ds, cfg)
     missing = [name for name in evaluators_lib.KINDS if not (directory / name).is_dir()]
     if missing:
         raise SystemExit(f"error: no cached evaluators {', '.join(missing)} in {directory}; "

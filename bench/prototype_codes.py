@@ -30,9 +30,8 @@ sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
 import numpy as np  # noqa: E402
 
 from jaxstyle import inference  # noqa: E402
-from jaxstyle.data import cache  # noqa: E402
 from jaxstyle.evaluation import config as eval_config  # noqa: E402
-from jaxstyle.evaluation import evaluators, protocol  # noqa: E402
+from jaxstyle.evaluation import evaluators, protocol, runner  # noqa: E402
 from jaxstyle.training import state  # noqa: E402
 
 
@@ -46,8 +45,7 @@ def _classifier_predictions(run, ds, windows: np.ndarray) -> np.ndarray:
 def measure(ckpt: str, cfg, replication: int) -> dict:
     run = inference.load_run(ckpt)
     ds = inference.load_dataset(run, None, None)
-    folder = evaluators.default_directory(pathlib.Path(run.config.get("cache_dir") or cache.default_cache_dir()),
-                                          ds, cfg)
+    folder = runner.evaluators_directory(run, ds, cfg)
     ctx = protocol.Context(run, ds, evaluators.get_evaluators(ds, cfg, folder, False), cfg)
     res, _ = protocol.transfer_replication(ctx, replication)
     row = {"mixture": (res["model"]["cra"], res["model"]["sra"])}

@@ -251,10 +251,11 @@ def test_two_process_data_parallel_step_matches_one_process(tmp_path):
 # -- crash safety: SIGKILL a training process, rerun, end bit-identical ------------------------
 
 
-def _train_process(workdir, cache, env, output=subprocess.DEVNULL):
+def _train_process(workdir, cache, output=subprocess.DEVNULL):
+    """train.py in a subprocess; it inherits the environment, the session's compilation cache with it."""
     return subprocess.Popen([sys.executable, "train.py", "--config", f"tests/tiny.py:{cache}",
                              "--config.train.num_steps=8", f"--workdir={workdir}"],
-                            cwd=REPO, env=env, stdout=output, stderr=output, text=True)
+                            cwd=REPO, stdout=output, stderr=output, text=True)
 
 
 def _kill_when(proc, ready, timeout=900):
@@ -288,14 +289,13 @@ def test_sigkill_after_a_checkpoint_and_during_a_save_resumes_bit_identically(ca
     straight, broken = tmp_path / "straight", tmp_path / "broken"
     train(tiny_config(cache, **{"train.num_steps": 8}), straight)
     # the processes read the programs the straight run compiled from the session's compilation cache
-    env = dict(os.environ)
-    assert _kill_when(_train_process(broken, cache, env), lambda: bool(_complete_steps(broken)))
+    assert _kill_when(_train_process(broken, cache), lambda: bool(_complete_steps(broken)))
     resumed_from = [max(_complete_steps(broken))]
     # During a save: killed while orbax still writes a checkpoint (its temporary folder exists).
     interrupted = False
     for _ in range(3):  # a save that finished between two polls is tried again on the next one
         before = _partial(broken)
-        killed = _kill_when(_train_process(broken, cache, env), lambda: bool(_partial(broken) - before))
+        killed = _kill_when(_train_process(broken, cache), lambda: bool(_partial(broken) - before))
         if not killed:
             break
         resumed_from.append(max(_complete_steps(broken)))
@@ -303,7 +303,7 @@ def test_sigkill_after_a_checkpoint_and_during_a_save_resumes_bit_identically(ca
             interrupted = True
             break
     assert interrupted, "no kill landed during a checkpoint save"
-    proc = _train_process(broken, cache, env, output=subprocess.PIPE)
+    proc = _train_process(broken, cache, output=subprocess.PIPE)
     out, err = proc.communicate(timeout=900)
     assert proc.returncode == 0, err[-3000:]
     assert f"resumed from {broken.absolute() / 'checkpoints' / str(resumed_from[-1])} at step {resumed_from[-1]}" in err

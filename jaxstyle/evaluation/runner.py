@@ -43,6 +43,17 @@ def eval_settings_key(cfg) -> str:
     return cache.key_of(settings)
 
 
+def evaluators_directory(run: inference.Run, ds, cfg, cache_dir: str | None = None,
+                         evaluators_dir: str | None = None) -> pathlib.Path:
+    """The folder of a run's evaluators: `evaluators_dir` or cfg.evaluators_dir when set, else the
+    default folder of its split under the cache root (`cache_dir`, the run's config.cache_dir, or the
+    default cache)."""
+    if evaluators_dir or cfg.evaluators_dir:
+        return pathlib.Path(evaluators_dir or cfg.evaluators_dir)
+    cache_root = pathlib.Path(cache_dir or run.config.get("cache_dir") or cache.default_cache_dir())
+    return evaluators_lib.default_directory(cache_root, ds, cfg)
+
+
 def evaluate(ckpt: str | pathlib.Path, cfg, cache_dir: str | None = None, data_dir: str | None = None,
              evaluators_dir: str | None = None, progress: bool = True, write: bool = True) -> dict[str, Any]:
     """Runs the protocol on a checkpoint directory; returns (and writes) the results."""
@@ -54,9 +65,7 @@ def evaluate(ckpt: str | pathlib.Path, cfg, cache_dir: str | None = None, data_d
     ds = inference.load_dataset(run, cache_dir, data_dir)
     if len(ds.val_indices) == 0:
         raise RunError(f"{ckpt}: the run's split has no validation windows; nothing to evaluate on")
-    cache_root = pathlib.Path(cache_dir or run.config.get("cache_dir") or cache.default_cache_dir())
-    directory = pathlib.Path(evaluators_dir or cfg.evaluators_dir or
-                             evaluators_lib.default_directory(cache_root, ds, cfg))
+    directory = evaluators_directory(run, ds, cfg, cache_dir, evaluators_dir)
     t0 = time.perf_counter()
     evs = evaluators_lib.get_evaluators(ds, cfg, directory, progress)
     evaluator_seconds = time.perf_counter() - t0
