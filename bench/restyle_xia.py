@@ -15,6 +15,7 @@ import argparse
 import contextlib
 import io
 import pathlib
+import re
 import sys
 import time
 
@@ -24,8 +25,8 @@ import jax  # noqa: E402
 import numpy as np  # noqa: E402
 
 from jaxstyle import cli, inference, transfer  # noqa: E402
-from jaxstyle.data import cache, xia  # noqa: E402
-from jaxstyle.evaluation import evaluators  # noqa: E402
+from jaxstyle.data import xia  # noqa: E402
+from jaxstyle.evaluation import evaluators, runner  # noqa: E402
 from jaxstyle.evaluation.config import eval_config  # noqa: E402
 
 
@@ -50,8 +51,7 @@ def main():
     run = inference.load_run(args.ckpt)
     ds = inference.load_dataset(run)
     cfg = eval_config()
-    folder = pathlib.Path(args.evaluators) if args.evaluators else evaluators.default_directory(
-        pathlib.Path(run.config.get("cache_dir") or cache.default_cache_dir()), ds, cfg)
+    folder = runner.evaluators_directory(run, ds, cfg, evaluators_dir=args.evaluators)
     evaluator = evaluators.load("stgcn_style", folder, cfg)
     if evaluator is None:
         sys.exit(f"no style evaluator in {folder}; run `python eval.py --ckpt {args.ckpt}` first")
@@ -78,9 +78,9 @@ def main():
         if code != 0:
             print(f"{reference}: stylize failed")
             continue
-        ik = next(line for line in text.getvalue().splitlines() if line.startswith("IK"))
-        mean = float(ik.split("mean ")[1].split(" %")[0])
-        worst = float(ik.split("max ")[1].split(" %")[0])
+        # "IK on the content's skeleton: ... off the predicted positions by M % of ... on average, W % at most"
+        ik = re.search(r"by ([\d.]+) % of the skeleton's height on average, ([\d.]+) % at most", text.getvalue())
+        mean, worst = float(ik.group(1)), float(ik.group(2))
         probs = style_probabilities(run, evaluator, content, np.load(out.with_suffix(".npy")), size)
         predicted = run.styles[int(probs.argmax())]
         hits += predicted == style
