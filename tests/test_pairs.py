@@ -263,7 +263,7 @@ def test_action_adversary_learns_the_action_and_the_extractor_hides_it():
     total, terms = jax.jit(stylizer_loss, static_argnums=(0, 4))(graphdef, params, batch, jax.random.key(0), loss_cfg)
     model = nnx.merge(graphdef, params)
     code = jax.jit(lambda v, k: model.style_code(model.style_features(v, k), k))(x, m)
-    logits = model.action_logits(code)
+    logits = model.action_logits(None, m, code)
     expected = -np.mean(jax.nn.log_softmax(logits)[np.arange(8), np.asarray(batch["action"])])
     np.testing.assert_allclose(float(terms["action_adversary"]), expected, rtol=1e-5)
     np.testing.assert_allclose(float(total), 0.5 * expected, rtol=1e-5)
@@ -282,6 +282,46 @@ def test_action_adversary_learns_the_action_and_the_extractor_hides_it():
     for a, b in zip(jax.tree.leaves(params_r), jax.tree.leaves(params_s)):  # the classifier descends it
         np.testing.assert_allclose(a, b, rtol=1e-5, atol=1e-8)
 
+
+
+def test_action_adversary_of_the_prototype_code_reads_the_classifiers_input():
+    # With one learned code per style, the code cannot hold the action; what can is the pooled SF
+    # that the style classifier reads, so that is where the adversary looks and pushes back.
+    cfg = ModelConfig(frames=8, dim=16, depth=1, heads=2, latent_dim=8, num_styles=2, style_pool="prototype",
+                      action_adversary=True)
+    graphdef, params = state.create("stylizer", cfg, 0)
+    from flax import nnx
+    batch = _batch()
+    x, m = batch["motion"], batch["mask"]
+    model = nnx.merge(graphdef, params)
+    assert model.action_adversary.fc1.kernel.shape == (16, 16)
+    loss_cfg = LossConfig(recon=0.0, style_con=0.0, content_con=0.0, action_adversary=1.0)
+    _, terms = stylizer_loss(graphdef, params, batch, jax.random.key(0), loss_cfg)
+    sf = model.style_features(x, m)
+    adv = model.action_adversary
+    logits = adv.fc2(jax.nn.gelu(adv.fc1(model.pooled(sf, m))))
+    expected = -np.mean(jax.nn.log_softmax(logits)[np.arange(8), np.asarray(batch["action"])])
+    np.testing.assert_allclose(float(terms["action_adversary"]), expected, rtol=1e-5)
+
+    # The style extractor gets the reversed gradient of what a plain classifier on pooled SF would give.
+    def extractor_grad(reverse):
+        def term(p):
+            total, _ = stylizer_loss(graphdef, p, batch, jax.random.key(0), loss_cfg)
+            return total
+        if reverse:
+            return jax.grad(term)(params)["style_extractor"]
+
+        def plain(p):
+            mm = nnx.merge(graphdef, p)
+            a = mm.action_adversary
+            lg = a.fc2(jax.nn.gelu(a.fc1(mm.pooled(mm.style_features(x, m), m))))
+            return jnp.mean(optax.softmax_cross_entropy_with_integer_labels(lg, batch["action"]))
+        return jax.grad(plain)(params)["style_extractor"]
+
+    reversed_, straight = extractor_grad(True), extractor_grad(False)
+    assert max(float(jnp.abs(g).max()) for g in jax.tree.leaves(straight)) > 0
+    for a, b in zip(jax.tree.leaves(reversed_), jax.tree.leaves(straight)):
+        np.testing.assert_allclose(a, -b, rtol=1e-4, atol=1e-7)
 
 def test_prototype_code_is_the_style_table_mixed_by_the_classifiers_probabilities():
     cfg = ModelConfig(frames=8, dim=16, depth=1, heads=2, latent_dim=8, num_styles=3, style_pool="prototype")

@@ -26,11 +26,12 @@ class ProjectionHead(nnx.Module):
 
 
 class ActionAdversary(nnx.Module):
-    """Style code [B, J, D] -> action logits [B, A] through a gradient reversal: the classifier learns to
-    read the action from the code while the style extractor learns to hide it (not in the paper)."""
+    """What the style path hands on ([B, ...], IN_FEATURES values per sample) -> action logits [B, A]
+    through a gradient reversal: the classifier learns to read the action from it while the style
+    extractor learns to hide it (not in the paper)."""
 
-    def __init__(self, joints: int, dim: int, num_actions: int, *, rngs: nnx.Rngs):
-        self.fc1 = nnx.Linear(joints * dim, dim, rngs=rngs)
+    def __init__(self, in_features: int, dim: int, num_actions: int, *, rngs: nnx.Rngs):
+        self.fc1 = nnx.Linear(in_features, dim, rngs=rngs)
         self.fc2 = nnx.Linear(dim, num_actions, rngs=rngs)
 
     def __call__(self, code: jax.Array) -> jax.Array:
@@ -62,7 +63,10 @@ class Stylizer(nnx.Module):
         # (a narrower path than the paper's per-joint average of SF).
         self.style_decoder = (nnx.Linear(cfg.dim, cfg.joints * cfg.dim, rngs=rngs)
                               if cfg.style_pool == "global" else None)
-        self.action_adversary = (ActionAdversary(cfg.joints, cfg.dim, cfg.num_actions, rngs=rngs)
+        # The adversary reads the style path's bottleneck: the style code, or with the prototype code
+        # the classifier's pooled input (the code itself is then a mix of table rows).
+        adversary_in = cfg.dim if cfg.style_pool == "prototype" else cfg.joints * cfg.dim
+        self.action_adversary = (ActionAdversary(adversary_in, cfg.dim, cfg.num_actions, rngs=rngs)
                                  if cfg.action_adversary else None)
 
     @property
@@ -106,9 +110,10 @@ class Stylizer(nnx.Module):
         """The prototype code's style logits [B, S] of SF (model.style_pool "prototype")."""
         return self.style_classifier(pool(sf, mask))
 
-    def action_logits(self, code: jax.Array) -> jax.Array:
-        """The adversary's action logits [B, A] of style codes [B, J, D] (with loss.action_adversary)."""
-        return self.action_adversary(code)
+    def action_logits(self, sf: jax.Array, mask: jax.Array | None, code: jax.Array) -> jax.Array:
+        """The adversary's action logits [B, A] (with loss.action_adversary) of the style code [B, J, D];
+        with model.style_pool "prototype", of the pooled SF [B, D] that the style classifier reads."""
+        return self.action_adversary(self.pooled(sf, mask) if self.style_classifier is not None else code)
 
     @staticmethod
     def pooled(features: jax.Array, mask: jax.Array | None = None) -> jax.Array:

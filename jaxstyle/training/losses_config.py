@@ -23,8 +23,9 @@ class LossConfig:
     style_swap: float = _DEFAULTS.style_swap
     pair: float = _DEFAULTS.pair
     style_cycle: float = _DEFAULTS.style_cycle
-    # action_adversary > 0: a classifier reads the action from the style code through a gradient
-    # reversal; the style extractor is pushed, with this weight, to make it fail.
+    # action_adversary > 0: a classifier reads the action from the style code (with the prototype code,
+    # from the pooled style features its classifier reads) through a gradient reversal; the style
+    # extractor is pushed, with this weight, to make it fail.
     action_adversary: float = _DEFAULTS.action_adversary
     # style_consistency > 0: the content restyled with two references of one style and different
     # actions must come out the same (a style-disentanglement term).

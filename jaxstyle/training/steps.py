@@ -77,7 +77,7 @@ def stylizer_loss(graphdef: nnx.GraphDef, params: nnx.State, batch: Batch, key: 
         terms["style_class"] = losses.cross_entropy(model.style_logits(sf, m), batch["style"])
         total = total + cfg.style_class * terms["style_class"]
     if cfg.action_adversary:
-        terms["action_adversary"] = losses.cross_entropy(model.action_logits(code), batch["action"])
+        terms["action_adversary"] = losses.cross_entropy(model.action_logits(sf, m, code), batch["action"])
         total = total + cfg.action_adversary * terms["action_adversary"]
     restyle = ("pair", "style_cycle", "style_consistency", "foot_contact")
     if any(getattr(cfg, t) for t in restyle):
