@@ -2,6 +2,7 @@
 
     python bench/restyle_judge.py --ckpt runs/disentangle [--ckpt runs/xia ...] [--ckpt bundled]
     python bench/restyle_judge.py --ckpt bundled --strength 1 --strength 1.25 --strength 1.5
+    python bench/restyle_judge.py --ckpt bundled --by-name     # also each style named alone
 
 A stand-in for an outside judge that shares nothing with the project's
 networks: nearest-class-mean classifiers on hand-made posture, lean, bounce,
@@ -14,7 +15,10 @@ per run, how many results are called the reference's style and how many the
 content's action, next to the same judge on the unchanged contents. The
 judge itself is weak (its accuracy on the real windows is printed first), and
 the contents are clips the runs may have trained on (marked "train"): read
-the figures as a comparison between runs, not as absolute rates.
+the figures as a comparison between runs, not as absolute rates. With
+``--by-name`` each run with a learned code per style is judged a second time
+with the style named alone (``stylize(run, content, "old")``) instead of its
+walk reference.
 """
 
 import argparse
@@ -62,7 +66,7 @@ class Judge:
 BUNDLED = "bundled"  # --ckpt bundled: the model that ships in jaxstyle/pretrained
 
 
-def judge_run(ckpt: str, data: pathlib.Path, judge: Judge | None, strength: float = 1.0):
+def judge_run(ckpt: str, data: pathlib.Path, judge: Judge | None, strength: float = 1.0, by_name: bool = False):
     run = inference.load_pretrained(branches=("stylizer",)) if ckpt == BUNDLED else inference.load_run(ckpt)
     ds = inference.load_dataset(run)
     judge = judge or Judge(ds)
@@ -77,7 +81,8 @@ def judge_run(ckpt: str, data: pathlib.Path, judge: Judge | None, strength: floa
         for style, ref_name in refs.items():
             if style == "neutral":
                 continue
-            _, views = transfer.stylize(run, content, transfer.load_clip(data / ref_name), strength)
+            style_source = style if by_name else transfer.load_clip(data / ref_name)
+            _, views = transfer.stylize(run, content, style_source, strength)
             got, base = judge.clip_votes(views["result"]), judge.clip_votes(views["content"])
             target = run.styles.index(style)
             kept += got["action"] == action
@@ -85,7 +90,7 @@ def judge_run(ckpt: str, data: pathlib.Path, judge: Judge | None, strength: floa
             base_kept += base["action"] == action
             base_styled += base["style"] == target
             total += 1
-            rows.append(f"  {name:22s} ({tag:5s}) + {ref_name:22s} -> style {run.styles[got['style']]:10s} "
+            rows.append(f"  {name:22s} ({tag:5s}) + {style if by_name else ref_name:22s} -> style {run.styles[got['style']]:10s} "
                         f"action {run.actions[got['action']]}")
     return judge, rows, (styled, kept, base_styled, base_kept, total)
 
@@ -96,18 +101,22 @@ def main():
     parser.add_argument("--data", default="../shared/data/xia")
     parser.add_argument("--strength", type=float, action="append", default=None,
                         help="transfer strength (repeatable: every run at every strength; default 1)")
+    parser.add_argument("--by-name", action="store_true",
+                        help="judge each run again with each style named alone instead of its walk reference")
     parser.add_argument("--verbose", action="store_true", help="print every restyled clip's verdict")
     args = parser.parse_args()
     judge = None
     summary = []
     for ckpt in args.ckpt:
         for strength in args.strength or [1.0]:
-            name = ckpt if args.strength is None else f"{ckpt} at strength {strength:g}"
-            judge, rows, counts = judge_run(ckpt, pathlib.Path(args.data), judge, strength)
-            if args.verbose:
-                print(name)
-                print("\n".join(rows))
-            summary.append((name, counts))
+            for by_name in (False, True) if args.by_name else (False,):
+                name = (ckpt if args.strength is None else f"{ckpt} at strength {strength:g}") + (
+                    ", named" if by_name else "")
+                judge, rows, counts = judge_run(ckpt, pathlib.Path(args.data), judge, strength, by_name)
+                if args.verbose:
+                    print(name)
+                    print("\n".join(rows))
+                summary.append((name, counts))
     print(f"judge accuracy on the real windows it was fit on: style {judge.train_accuracy['style']:.2f}, "
           f"action {judge.train_accuracy['action']:.2f}")
     print(f"{'run':36s} {'reference style':>16s} {'content action':>15s}")

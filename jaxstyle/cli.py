@@ -1,7 +1,11 @@
 """The command line for a trained run: ``python -m jaxstyle stylize|generate`` (also ``jaxstyle ...``).
 
     python -m jaxstyle stylize --content IN.bvh --style REF.bvh --out OUT.bvh [--ckpt runs/xia] [--render]
+    python -m jaxstyle stylize --content IN.bvh --style-label old --out OUT.bvh
     python -m jaxstyle generate --action walk --style REF.bvh --n 4 --out DIR [--seconds S] [--ckpt runs/xia] [--render]
+
+``--style-label`` names the style instead of giving a reference clip; it needs
+a run with a learned code per style (the bundled model has one).
 
 Without ``--ckpt`` the model bundled with the package is used
 (``jaxstyle.inference.load_pretrained``). Each writes BVH on a file skeleton
@@ -53,10 +57,10 @@ def _parser() -> argparse.ArgumentParser:
                        help="inverse-kinematics iterations after the closed-form fit "
                             "(default: jaxstyle.transfer.IK_STEPS)")
 
-    s = sub.add_parser("stylize", help="the content clip in the style of a reference clip")
+    s = sub.add_parser("stylize", help="the content clip in the style of a reference clip or a named style")
     common(s)
     s.add_argument("--content", required=True, help="content BVH (any length, frame rate and mapped skeleton)")
-    s.add_argument("--style", required=True, help="style reference BVH")
+    _style_source(s, required=True)
     s.add_argument("--out", required=True, help="output BVH path (the .npy and renders go beside it)")
     s.add_argument("--content-map", default=None, help="JSON joint map for the content's skeleton")
     s.add_argument("--strength", type=float, default=1.0,
@@ -65,11 +69,11 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--no-plant", action="store_true",
                    help="do not hold the feet still where the content's feet are planted")
 
-    g = sub.add_parser("generate", help="N motions of an action label in the style of a reference clip")
+    g = sub.add_parser("generate",
+                       help="N motions of an action label, in the style of a reference clip or a named style")
     common(g)
     g.add_argument("--action", required=True, help="action label (see the run's dataset.json)")
-    g.add_argument("--style", default=None,
-                   help="style reference BVH (without one: the generator's own output, on the training skeleton)")
+    _style_source(g, required=False)
     g.add_argument("--n", type=int, default=4, help="number of motions (default 4)")
     g.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     g.add_argument("--seconds", type=float, default=None,
@@ -77,6 +81,34 @@ def _parser() -> argparse.ArgumentParser:
                         "(default: one model window)")
     g.add_argument("--out", required=True, help="output directory")
     return p
+
+
+def _style_source(q, required: bool) -> None:
+    """--style REF.bvh or --style-label NAME (one of them for stylize, at most one for generate)."""
+    group = q.add_mutually_exclusive_group(required=required)
+    group.add_argument("--style", default=None,
+                       help="style reference BVH" + ("" if required else " (without a style: the generator's "
+                                                     "own output, on the training skeleton)"))
+    group.add_argument("--style-label", default=None, metavar="NAME",
+                       help="a style of the run by name (old, proud, ...; see its dataset.json) instead of a "
+                            "reference; needs a run with a learned code per style, such as the bundled model")
+
+
+def _style(args):
+    """The style that --style or --style-label asked for: a loaded Clip, a label, or None."""
+    from jaxstyle import transfer
+    if args.style is not None:
+        return transfer.load_clip(args.style, _joint_map(args.style_map))
+    return args.style_label
+
+
+def _in_style(run, style) -> str:
+    """'in the style of REF.bvh', or for a named style (checked against the run) 'in the style NAME (...)'."""
+    from jaxstyle import transfer
+    if not isinstance(style, str):
+        return f"in the style of {style.path}"
+    transfer.named_code(run, style)  # an unknown name, or a run without a code per style: one clear error
+    return f"in the style {style!r} (the run's learned code)"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -171,10 +203,10 @@ def _stylize(args) -> None:
     except ValueError as e:
         raise _UsageError(f"--{e}") from None
     content = transfer.load_clip(args.content, _joint_map(args.content_map))
-    style = transfer.load_clip(args.style, _joint_map(args.style_map))
+    style = _style(args)
     run = _load_run(args, ("stylizer",))
     print(f"{_describe(run)}: {content.path} ({content.motion.num_frames} frames, "
-          f"{content.fps:.0f} fps) in the style of {style.path}"
+          f"{content.fps:.0f} fps) {_in_style(run, style)}"
           + ("" if strength == 1.0 else f" at strength {strength:g}"))
     positions, views = transfer.stylize(run, content, style, strength)
     restyled = transfer.restyled_bvh(content, positions, steps=steps, plant=not args.no_plant)
@@ -185,8 +217,9 @@ def _stylize(args) -> None:
         written = [out, out.with_suffix(".npy")]
         if args.render:
             from jaxstyle import render
-            names = render.animate([views["content"], views["reference"], views["result"]],
-                                   tmp / (out.stem + ".gif"), titles=["content", "reference", "result"],
+            shown = [k for k in ("content", "reference", "result") if k in views]
+            titles = [f"result ({style})" if k == "result" and isinstance(style, str) else k for k in shown]
+            names = render.animate([views[k] for k in shown], tmp / (out.stem + ".gif"), titles=titles,
                                    fps=run.fps)
             written += [out.parent / pathlib.Path(n).name for n in names]
     mean, worst = _fit(reached, positions, restyled.height)
@@ -223,14 +256,14 @@ def _generate(args) -> None:
     if out.exists() and not out.is_dir():
         raise _UsageError(f"--out {out}: exists and is not a directory")
     steps = _ik_steps(args)
-    style = transfer.load_clip(args.style, _joint_map(args.style_map)) if args.style else None
+    style = _style(args)
     run = _load_run(args, ("generator", "stylizer") if style is not None else ("generator",))
     if args.action not in run.actions:
         raise _UsageError(f"unknown action {args.action!r}; this run knows: {', '.join(run.actions)}")
     size = transfer.training_size(run)
     frames = _frames(args.seconds, run.fps)
     motions = transfer.generate(run, args.action, style, args.n, args.seed, size=size, frames=frames)
-    if style is not None:
+    if isinstance(style, transfer.Clip):
         template, joints, points = style.motion, style.joints, style.points
         reference_view = transfer.model_frame(run, style, size).to_model(style.positions) * (style.size / size)
     else:
@@ -238,7 +271,7 @@ def _generate(args) -> None:
         joints, points = retarget.model_points(template, run.joint_map, source=str(run.workdir / "skeleton.bvh"))
         reference_view = None
     template = bvh.select_frames(template, slice(0, 1))
-    label = f"in the style of {style.path}" if style else "(no style reference)"
+    label = _in_style(run, style) if style is not None else "(no style reference)"
     print(f"{_describe(run)}: {args.n} x {args.action!r} {label}, {motions.shape[1]} frames at {run.fps:g} fps "
           f"({motions.shape[1] / run.fps:.2f} s) each")
     results = []
@@ -264,7 +297,7 @@ def _generate(args) -> None:
             written += [out / pathlib.Path(n).name for n in names]
     mean = float(np.mean([e[0] for e in errors]))
     worst = float(np.max([e[1] for e in errors]))
-    print(f"IK on the {'reference' if style else 'training'} skeleton: position error mean {100 * mean:.2f} %, "
+    print(f"IK on the {'reference' if reference_view is not None else 'training'} skeleton: position error mean {100 * mean:.2f} %, "
           f"max {100 * worst:.2f} % of the skeleton's height")
     for path in written:
         print(f"wrote {path}")

@@ -132,9 +132,25 @@ class Run:
                 raise RunError(f"{self.workdir}: this stylizer is conditioned on style labels "
                                "(model.style_source='label', the supervised bound); it cannot take its "
                                "style from a reference clip")
-            table = np.asarray(jax.device_get(self.params["stylizer"]["style_table"][...]))
-            return table[np.asarray(labels, np.int32)]
+            return self.label_codes(labels)
         return np.asarray(self._call("stylizer", _style_code)(style, _mask(mask, style)))
+
+    @property
+    def codes_per_style(self) -> bool:
+        """Whether the stylizer holds a learned code per style label: the prototype code (model.style_pool
+        "prototype", the bundled model) and the label-conditioned bound. Such runs can restyle to a style
+        named alone, without a reference clip."""
+        return self.label_conditioned or self.config.model.get("style_pool", "joint") == "prototype"
+
+    def label_codes(self, labels: np.ndarray) -> np.ndarray:
+        """The learned style codes [B, J, D] of style labels [B] (runs with ``codes_per_style``)."""
+        self.require("stylizer")
+        if not self.codes_per_style:
+            raise RunError(f"{self.workdir}: this stylizer takes its style code from a reference clip only (the "
+                           "paper's per-joint code); a style named alone needs a run with a code per style, "
+                           "such as model.style_pool='prototype' (configs/disentangle.py, the bundled model)")
+        table = np.asarray(jax.device_get(self.params["stylizer"]["style_table"][...]))
+        return table[np.asarray(labels, np.int32)]
 
     def inject(self, content: np.ndarray, code: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
         """Stylized windows [B, T, J, 3] from standardised content windows and style codes [B, J, D]."""

@@ -178,6 +178,18 @@ def reference_code(run: Run, clip: Clip, size: float) -> np.ndarray:
     return codes.mean(axis=0)
 
 
+def named_code(run: Run, name: str) -> np.ndarray:
+    """The learned style code [21, D] of a style named alone (runs with ``Run.codes_per_style``)."""
+    if name not in run.styles:
+        raise TransferError(f"unknown style {name!r}; this run knows: {', '.join(run.styles)}")
+    return run.label_codes(np.asarray([run.styles.index(name)]))[0]
+
+
+def style_code(run: Run, style: Clip | str, size: float) -> np.ndarray:
+    """The style code [21, D] of a reference clip, or of a style named by its label."""
+    return named_code(run, style) if isinstance(style, str) else reference_code(run, style, size)
+
+
 def stylize_positions(run: Run, positions: np.ndarray, code: np.ndarray) -> np.ndarray:
     """A model-frame clip [F, 21, 3] of any length in the style of `code` [21, D]."""
     frames = positions.shape[0]
@@ -190,33 +202,37 @@ def stylize_positions(run: Run, positions: np.ndarray, code: np.ndarray) -> np.n
     return blend(out, lengths, starts, frames)
 
 
-def stylize(run: Run, content: Clip, style: Clip, strength: float = 1.0) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+def stylize(run: Run, content: Clip, style: Clip | str,
+            strength: float = 1.0) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """The content clip in the reference's style: model-joint positions [F, 21, 3] on the content's frames.
 
-    `strength` moves the style code from the content's own (0) to the
-    reference's (1, the paper's transfer) and past it (above 1: the
-    difference between the two styles exaggerated). Also returns the
-    model-frame views (content, reference, result at the run's frame rate,
-    in the content's units) for rendering.
+    `style` is a reference clip, or a style label of the run (``run.styles``)
+    for a run with a learned code per style (``Run.codes_per_style``, such as
+    the bundled model). `strength` moves the style code from the content's
+    own (0) to the reference's (1, the paper's transfer) and past it (above
+    1: the difference between the two styles exaggerated). Also returns the
+    model-frame views (content, result and, for a reference clip, the
+    reference; at the run's frame rate, in the content's units) for rendering.
     """
     run.require("stylizer")
     strength = check_strength(strength)
     size = training_size(run)
     frame = model_frame(run, content, size)
-    code = reference_code(run, style, size)
+    code = style_code(run, style, size)
     if strength != 1.0:
         code = strengthened(reference_code(run, content, size), code, strength)
     model_content = frame.to_model(content.positions)
     model_result = stylize_positions(run, model_content, code)
     result = frame.from_model(model_result)
-    views = {"content": model_content / frame.scale, "result": model_result / frame.scale,
-             "reference": model_frame(run, style, size).to_model(style.positions) / frame.scale}
+    views = {"content": model_content / frame.scale, "result": model_result / frame.scale}
+    if not isinstance(style, str):
+        views["reference"] = model_frame(run, style, size).to_model(style.positions) / frame.scale
     return result, views
 
 
-def generate(run: Run, action: str, style: Clip | None, n: int, seed: int,
+def generate(run: Run, action: str, style: Clip | str | None, n: int, seed: int,
              size: float | None = None, frames: int | None = None) -> np.ndarray:
-    """N motions [n, T, 21, 3] of an action, in the reference's style when one is given.
+    """N motions [n, T, 21, 3] of an action, in the style of a reference clip or a named style when given.
 
     T is one model window, or `frames` when given: longer motions are chained
     from overlapping windows (``chain_windows``). A window holds the frames the
@@ -224,7 +240,7 @@ def generate(run: Run, action: str, style: Clip | None, n: int, seed: int,
     them, or fewer for an action whose training clips are shorter, as Xia's
     punches are). Positions are in the model
     frame scaled to the reference's units (or the training units without a
-    reference), at the run's frame rate.
+    reference clip), at the run's frame rate.
     """
     run.require("generator")
     if action not in run.actions:
@@ -239,12 +255,12 @@ def generate(run: Run, action: str, style: Clip | None, n: int, seed: int,
     code = None
     if style is not None:
         run.require("stylizer")
-        code = reference_code(run, style, size)
+        code = style_code(run, style, size)
     if frames is None:
         motion = _window_motions(run, action, n, seed, code)
     else:
         motion, _ = long_motions(run, action, n, seed, frames, code)
-    scale = 1.0 if style is None else size / style.size
+    scale = size / style.size if isinstance(style, Clip) else 1.0
     return motion / scale
 
 
