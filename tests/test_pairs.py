@@ -323,6 +323,44 @@ def test_action_adversary_of_the_prototype_code_reads_the_classifiers_input():
     for a, b in zip(jax.tree.leaves(reversed_), jax.tree.leaves(straight)):
         np.testing.assert_allclose(a, -b, rtol=1e-4, atol=1e-7)
 
+
+def test_action_confusion_trains_the_classifier_on_held_features_and_the_extractor_towards_uniform():
+    cfg = ModelConfig(frames=8, dim=16, depth=1, heads=2, latent_dim=8, num_styles=2, style_pool="prototype",
+                      action_adversary=True)
+    graphdef, params = state.create("stylizer", cfg, 0)
+    from flax import nnx
+    batch = _batch()
+    x, m = batch["motion"], batch["mask"]
+    loss_cfg = LossConfig(recon=0.0, style_con=0.0, content_con=0.0, action_confusion=0.5)
+    total, terms = stylizer_loss(graphdef, params, batch, jax.random.key(0), loss_cfg)
+    model = nnx.merge(graphdef, params)
+    logits = model.action_adversary.logits(model.pooled(model.style_features(x, m), m))
+    log_p = np.asarray(jax.nn.log_softmax(logits))
+    expected_ce = -np.mean(log_p[np.arange(8), np.asarray(batch["action"])])
+    np.testing.assert_allclose(float(terms["action_adversary"]), expected_ce, rtol=1e-5)
+    np.testing.assert_allclose(float(terms["action_confusion"]), -log_p.mean(), rtol=1e-5)
+    np.testing.assert_allclose(float(total), 0.5 * (expected_ce - log_p.mean()), rtol=1e-5)
+
+    grads = jax.grad(lambda p: stylizer_loss(graphdef, p, batch, jax.random.key(0), loss_cfg)[0])(params)
+
+    def plain(p, term):  # each term alone, with nothing held fixed
+        mm = nnx.merge(graphdef, p)
+        lp = jax.nn.log_softmax(mm.action_adversary.logits(mm.pooled(mm.style_features(x, m), m)))
+        ce = -jnp.mean(lp[jnp.arange(8), batch["action"]])
+        return 0.5 * (ce if term == "ce" else -jnp.mean(lp))
+
+    ce_grads, uniform_grads = (jax.grad(plain)(params, t) for t in ("ce", "uniform"))
+    for got, want in ((grads["action_adversary"], ce_grads["action_adversary"]),  # the classifier: CE only
+                      (grads["style_extractor"], uniform_grads["style_extractor"])):  # the extractor: uniform only
+        assert max(float(jnp.abs(w).max()) for w in jax.tree.leaves(want)) > 0
+        for a, b in zip(jax.tree.leaves(got), jax.tree.leaves(want)):
+            np.testing.assert_allclose(a, b, rtol=1e-4, atol=1e-7)
+    with pytest.raises(ValueError, match="two forms of one adversary"):
+        from jaxstyle.config import base_config
+        config = base_config()
+        config.loss.action_adversary, config.loss.action_confusion = 0.5, 0.5
+        LossConfig.from_config(config)
+
 def test_prototype_code_is_the_style_table_mixed_by_the_classifiers_probabilities():
     cfg = ModelConfig(frames=8, dim=16, depth=1, heads=2, latent_dim=8, num_styles=3, style_pool="prototype")
     graphdef, params = state.create("stylizer", cfg, 0)

@@ -70,11 +70,12 @@ class ModelConfig:
     @classmethod
     def from_config(cls, config: Any) -> "ModelConfig":
         """From a training config: its `model` section, the data window length, and whether
-        loss.action_adversary asks for the adversarial action classifier (loss.style_class, the
-        prototype code's classifier loss, and loss.teacher_code need model.style_pool="prototype")."""
+        loss.action_adversary or loss.action_confusion asks for the adversarial action classifier
+        (loss.style_class, the prototype code's classifier loss, and loss.teacher_code need
+        model.style_pool="prototype")."""
         fields = {f.name for f in dataclasses.fields(cls)} - {"action_adversary"}
         values = {k: config.model[k] for k in config.model.keys() if k in fields}
-        adversary = float(config.loss.get("action_adversary", 0.0)) > 0
+        adversary = any(float(config.loss.get(t, 0.0)) > 0 for t in ("action_adversary", "action_confusion"))
         for term in ("style_class", "teacher_code"):
             if float(config.loss.get(term, 0.0)) > 0 and values.get("style_pool") != "prototype":
                 raise ValueError(f"loss.{term} acts on the style code of model.style_pool='prototype' "

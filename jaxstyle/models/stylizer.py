@@ -35,8 +35,11 @@ class ActionAdversary(nnx.Module):
         self.fc2 = nnx.Linear(dim, num_actions, rngs=rngs)
 
     def __call__(self, code: jax.Array) -> jax.Array:
-        flat = gradient_reversal(code).reshape(code.shape[0], -1)
-        return self.fc2(jax.nn.gelu(self.fc1(flat)))
+        return self.logits(gradient_reversal(code))
+
+    def logits(self, x: jax.Array) -> jax.Array:
+        """The classifier alone, without the reversal (loss.action_confusion trains it this way)."""
+        return self.fc2(jax.nn.gelu(self.fc1(x.reshape(x.shape[0], -1))))
 
 
 class Stylizer(nnx.Module):
@@ -110,10 +113,14 @@ class Stylizer(nnx.Module):
         """The prototype code's style logits [B, S] of SF (model.style_pool "prototype")."""
         return self.style_classifier(pool(sf, mask))
 
+    def adversary_input(self, sf: jax.Array, mask: jax.Array | None, code: jax.Array) -> jax.Array:
+        """What the action adversary reads: the style code [B, J, D]; with model.style_pool "prototype",
+        the pooled SF [B, D] that the style classifier reads."""
+        return self.pooled(sf, mask) if self.style_classifier is not None else code
+
     def action_logits(self, sf: jax.Array, mask: jax.Array | None, code: jax.Array) -> jax.Array:
-        """The adversary's action logits [B, A] (with loss.action_adversary) of the style code [B, J, D];
-        with model.style_pool "prototype", of the pooled SF [B, D] that the style classifier reads."""
-        return self.action_adversary(self.pooled(sf, mask) if self.style_classifier is not None else code)
+        """The adversary's action logits [B, A] of ``adversary_input``, through the gradient reversal."""
+        return self.action_adversary(self.adversary_input(sf, mask, code))
 
     @staticmethod
     def pooled(features: jax.Array, mask: jax.Array | None = None) -> jax.Array:

@@ -27,6 +27,10 @@ class LossConfig:
     # from the pooled style features its classifier reads) through a gradient reversal; the style
     # extractor is pushed, with this weight, to make it fail.
     action_adversary: float = _DEFAULTS.action_adversary
+    # action_confusion > 0 (instead of action_adversary): the same classifier learns on the features
+    # held fixed, and the style extractor is pushed, with this weight, towards the classifier finding
+    # every action equally likely (no reversal, so it cannot win by being confidently wrong).
+    action_confusion: float = _DEFAULTS.action_confusion
     # style_consistency > 0: the content restyled with two references of one style and different
     # actions must come out the same (a style-disentanglement term).
     style_consistency: float = _DEFAULTS.style_consistency
@@ -63,6 +67,9 @@ class LossConfig:
         loss.file_units (std) or loss.foot_contact (both) is on."""
         fields = {f.name for f in dataclasses.fields(cls)} - {"scale", "mean", "std", "representation"}
         cfg = cls(**{k: float(config.loss[k]) for k in config.loss.keys() if k in fields})
+        if cfg.action_adversary and cfg.action_confusion:
+            raise ValueError("config.loss.action_adversary and config.loss.action_confusion are two forms of one "
+                             "adversary; set one of them")
         if cfg.root_path and config.data.representation != "velocity":
             raise ValueError("config.loss.root_path needs config.data.representation='velocity' "
                              f"(the root's x/z as steps), got {config.data.representation!r}")

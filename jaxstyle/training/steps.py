@@ -76,9 +76,10 @@ def stylizer_loss(graphdef: nnx.GraphDef, params: nnx.State, batch: Batch, key: 
     if cfg.style_class:
         terms["style_class"] = losses.cross_entropy(model.style_logits(sf, m), batch["style"])
         total = total + cfg.style_class * terms["style_class"]
-    if cfg.action_adversary:
-        terms["action_adversary"] = losses.cross_entropy(model.action_logits(sf, m, code), batch["action"])
-        total = total + cfg.action_adversary * terms["action_adversary"]
+    if cfg.action_adversary or cfg.action_confusion:
+        adversary = _adversary_terms(model, sf, m, code, batch["action"], cfg)
+        terms.update(adversary)
+        total = total + (cfg.action_adversary or cfg.action_confusion) * sum(adversary.values())
     restyle = ("pair", "style_cycle", "style_consistency", "foot_contact")
     if any(getattr(cfg, t) for t in restyle):
         terms.update(_restyle_terms(model, batch, cf, code, cfg))
@@ -90,6 +91,26 @@ def stylizer_loss(graphdef: nnx.GraphDef, params: nnx.State, batch: Batch, key: 
             model.content_channels(model.content_features(transferred, m)), model.content_channels(cf), m)
         total = total + cfg.content_pre * terms["content_pre"]
     return total, terms
+
+
+def _adversary_terms(model, sf: jax.Array, m: jax.Array, code: jax.Array, action: jax.Array,
+                     cfg: LossConfig) -> dict[str, jax.Array]:
+    """The action adversary's terms (one of loss.action_adversary, loss.action_confusion is on).
+
+    action_adversary: its cross-entropy through the gradient reversal (the style extractor climbs
+    what the classifier descends). With action_confusion the classifier learns on the features held
+    fixed, and the extractor is pushed towards the classifier (held fixed) finding every action
+    equally likely (action_confusion: the cross-entropy against the uniform distribution), so it
+    cannot win by making the classifier confidently wrong.
+    """
+    if cfg.action_adversary:
+        return {"action_adversary": losses.cross_entropy(model.action_logits(sf, m, code), action)}
+    features = model.adversary_input(sf, m, code)
+    learned = model.action_adversary.logits(jax.lax.stop_gradient(features))
+    adv_def, adv_state = nnx.split(model.action_adversary)
+    held = nnx.merge(adv_def, jax.lax.stop_gradient(adv_state)).logits(features)
+    return {"action_adversary": losses.cross_entropy(learned, action),
+            "action_confusion": -jnp.mean(jax.nn.log_softmax(held, axis=-1))}
 
 
 def _restyle_terms(model, batch: Batch, cf: jax.Array, code: jax.Array, cfg: LossConfig) -> dict[str, jax.Array]:
