@@ -297,7 +297,8 @@ def _generate(args) -> None:
             written += [out / pathlib.Path(n).name for n in names]
     mean = float(np.mean([e[0] for e in errors]))
     worst = float(np.max([e[1] for e in errors]))
-    print(f"IK on the {'reference' if reference_view is not None else 'training'} skeleton: position error mean {100 * mean:.2f} %, "
+    on = "reference" if reference_view is not None else "training"
+    print(f"IK on the {on} skeleton: position error mean {100 * mean:.2f} %, "
           f"max {100 * worst:.2f} % of the skeleton's height")
     for path in written:
         print(f"wrote {path}")

@@ -181,7 +181,9 @@ def reference_code(run: Run, clip: Clip, size: float) -> np.ndarray:
 def named_code(run: Run, name: str) -> np.ndarray:
     """The learned style code [21, D] of a style named alone (runs with ``Run.codes_per_style``)."""
     if name not in run.styles:
-        raise TransferError(f"unknown style {name!r}; this run knows: {', '.join(run.styles)}")
+        hint = (" (a reference clip is passed as transfer.load_clip(path))"
+                if name.lower().endswith(".bvh") or os.path.exists(name) else "")
+        raise TransferError(f"unknown style {name!r}; this run knows: {', '.join(run.styles)}{hint}")
     return run.label_codes(np.asarray([run.styles.index(name)]))[0]
 
 
@@ -220,6 +222,9 @@ def stylize(run: Run, content: Clip, style: Clip | str,
     frame = model_frame(run, content, size)
     code = style_code(run, style, size)
     if strength != 1.0:
+        if run.label_conditioned:
+            raise TransferError(f"strength {strength:g} moves from the content's own style code, which this "
+                                "label-conditioned stylizer cannot read; use strength 1")
         code = strengthened(reference_code(run, content, size), code, strength)
     model_content = frame.to_model(content.positions)
     model_result = stylize_positions(run, model_content, code)

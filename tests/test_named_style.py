@@ -44,6 +44,8 @@ def test_a_named_style_is_the_runs_learned_code_for_that_label(pretrained, punch
 def test_an_unknown_style_name_lists_the_runs_styles(pretrained, punch):
     with pytest.raises(transfer.TransferError, match="unknown style 'elderly'; this run knows: angry, .*old"):
         transfer.stylize(pretrained, punch, "elderly")
+    with pytest.raises(transfer.TransferError, match=r"passed as transfer.load_clip\(path\)"):
+        transfer.stylize(pretrained, punch, "old_01_000.bvh")
 
 
 def test_a_run_without_a_code_per_style_refuses_a_name(tiny_run, punch):
