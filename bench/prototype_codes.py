@@ -11,7 +11,9 @@ the validation split, with the run's cached evaluators):
 * the classifier's accuracy on the validation windows, and on the references
   the pairs actually use (each target style draws its references from that
   style's validation windows, so a style with one validation window puts the
-  same reference into every one of its pairs);
+  same reference into every one of its pairs), and how many of those lone
+  windows it gets right, next to the ST-GCN style evaluator on the same windows
+  (a network of its own, trained on the same split);
 * transfer CRA and SRA with the code eval.py uses (the classifier's mixture),
   and with the table row of each reference's own style label instead (what the
   injector does when the code is right; the label-conditioned bound is trained
@@ -27,6 +29,7 @@ import sys
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
 
+import jax  # noqa: E402
 import numpy as np  # noqa: E402
 
 from jaxstyle import inference  # noqa: E402
@@ -57,6 +60,11 @@ def measure(ckpt: str, cfg, replication: int) -> dict:
     row["classifier_val"] = float(np.mean([predicted[int(w)] == ds.style[w] for w in val]))
     row["classifier_refs"] = float(np.mean([predicted[int(w)] == ds.style[w] for w in refs]))
     row["val_windows_per_style"] = np.bincount(ds.style[val], minlength=len(ds.styles)).tolist()
+    lone = [int(w) for w in val if row["val_windows_per_style"][ds.style[w]] == 1]
+    row["lone_right"] = [ds.styles[ds.style[w]] for w in lone if predicted[w] == ds.style[w]]
+    row["lone"] = len(lone)
+    _, logits = ctx.predict("stgcn_style", ctx.motion(np.asarray(lone)), ds.lengths[lone], jax.random.key(0))
+    row["lone_evaluator_right"] = [ds.styles[ds.style[w]] for w, c in zip(lone, logits.argmax(-1)) if c == ds.style[w]]
     with run.config.unlocked():  # the run's style code now reads the reference's label row
         run.config.model.style_source = "label"
     res, _ = protocol.transfer_replication(ctx, replication)
@@ -79,7 +87,9 @@ def main():
         if "label_row" in row:
             text += f"{row['classifier_val']:.0%}, {row['classifier_refs']:.1%} | "
             text += f"{100 * cra:.2f} / {100 * sra:.2f}, {100 * row['label_row'][0]:.2f} / {100 * row['label_row'][1]:.2f}"
-            text += f"  (validation windows per style {row['val_windows_per_style']})"
+            text += (f"  (validation windows per style {row['val_windows_per_style']}; lone windows right: "
+                     f"{len(row['lone_right'])} of {row['lone']} {row['lone_right']}, the style evaluator "
+                     f"{len(row['lone_evaluator_right'])} of {row['lone']} {row['lone_evaluator_right']})")
         else:
             text += f"- | {100 * cra:.2f} / {100 * sra:.2f} (not a prototype code)"
         print(text, flush=True)
