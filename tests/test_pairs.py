@@ -283,15 +283,19 @@ def test_action_adversary_learns_the_action_and_the_extractor_hides_it():
         np.testing.assert_allclose(a, b, rtol=1e-5, atol=1e-8)
 
 
+def _prototype_with_adversary():
+    """A small prototype-code stylizer with the action adversary, and a batch for it."""
+    cfg = ModelConfig(frames=8, dim=16, depth=1, heads=2, latent_dim=8, num_styles=2, style_pool="prototype",
+                      action_adversary=True)
+    graphdef, params = state.create("stylizer", cfg, 0)
+    return graphdef, params, _batch()
+
 
 def test_action_adversary_of_the_prototype_code_reads_the_classifiers_input():
     # With one learned code per style, the code cannot hold the action; what can is the pooled SF
     # that the style classifier reads, so that is where the adversary looks and pushes back.
-    cfg = ModelConfig(frames=8, dim=16, depth=1, heads=2, latent_dim=8, num_styles=2, style_pool="prototype",
-                      action_adversary=True)
-    graphdef, params = state.create("stylizer", cfg, 0)
+    graphdef, params, batch = _prototype_with_adversary()
     from flax import nnx
-    batch = _batch()
     x, m = batch["motion"], batch["mask"]
     model = nnx.merge(graphdef, params)
     assert model.action_adversary.fc1.kernel.shape == (16, 16)
@@ -325,11 +329,8 @@ def test_action_adversary_of_the_prototype_code_reads_the_classifiers_input():
 
 
 def test_action_confusion_trains_the_classifier_on_held_features_and_the_extractor_towards_uniform():
-    cfg = ModelConfig(frames=8, dim=16, depth=1, heads=2, latent_dim=8, num_styles=2, style_pool="prototype",
-                      action_adversary=True)
-    graphdef, params = state.create("stylizer", cfg, 0)
+    graphdef, params, batch = _prototype_with_adversary()
     from flax import nnx
-    batch = _batch()
     x, m = batch["motion"], batch["mask"]
     loss_cfg = LossConfig(recon=0.0, style_con=0.0, content_con=0.0, action_confusion=0.5)
     total, terms = stylizer_loss(graphdef, params, batch, jax.random.key(0), loss_cfg)
