@@ -14,10 +14,10 @@ the validation split, with the run's cached evaluators):
   same reference into every one of its pairs), and how many of those lone
   windows it gets right, next to the ST-GCN style evaluator on the same windows
   (a network of its own, trained on the same split);
-* transfer CRA and SRA with the code eval.py uses (the classifier's mixture),
-  and with the table row of each reference's own style label instead (what the
-  injector does when the code is right; the label-conditioned bound is trained
-  to use exactly such a row).
+* transfer CRA and SRA with the code of the paper's protocol (the classifier's
+  mixture), and with the table row of each reference's own style label instead
+  (eval.py's "style named" row: what the injector does when the code is right;
+  the label-conditioned bound is trained to use exactly such a row).
 
 A run with another style code prints only its eval.py figures. Prints figures
 only; it asserts nothing.
@@ -52,7 +52,7 @@ def measure(ckpt: str, cfg, replication: int) -> dict:
     ctx = protocol.Context(run, ds, evaluators.get_evaluators(ds, cfg, folder, False), cfg)
     res, _ = protocol.transfer_replication(ctx, replication)
     row = {"mixture": (res["model"]["cra"], res["model"]["sra"])}
-    if run.config.model.get("style_pool") != "prototype" or run.label_conditioned:
+    if not run.codes_per_style or run.label_conditioned:
         return row
     val = ds.val_indices
     predicted = dict(zip(val.tolist(), _classifier_predictions(run, ds, val).tolist()))
@@ -65,10 +65,7 @@ def measure(ckpt: str, cfg, replication: int) -> dict:
     row["lone"] = len(lone)
     _, logits = ctx.predict("stgcn_style", ctx.motion(np.asarray(lone)), ds.lengths[lone], jax.random.key(0))
     row["lone_evaluator_right"] = [ds.styles[ds.style[w]] for w, c in zip(lone, logits.argmax(-1)) if c == ds.style[w]]
-    with run.config.unlocked():  # the run's style code now reads the reference's label row
-        run.config.model.style_source = "label"
-    res, _ = protocol.transfer_replication(ctx, replication)
-    row["label_row"] = (res["model"]["cra"], res["model"]["sra"])
+    row["label_row"] = (res["named"]["cra"], res["named"]["sra"])  # eval.py's "style named" row
     return row
 
 

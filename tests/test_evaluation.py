@@ -8,6 +8,7 @@ import shutil
 import subprocess
 import sys
 
+import jax
 import numpy as np
 import pytest
 import scipy.linalg
@@ -251,6 +252,7 @@ def test_evaluate_writes_metrics_and_report(evaluated, tiny_run):
         assert entry["mean"] == pytest.approx(np.trace(matrix) / matrix.sum())
     # doing nothing keeps every content's action: the same CRA as the real contents themselves
     assert transfer["no_transfer"]["cra"]["values"] == transfer["real"]["cra"]["values"]
+    assert "named" not in transfer  # the paper's per-joint code has no code per style to name
     assert saved["ground_truth"] is not None  # synthetic data has ground-truth renderings
     report_text = (workdir / "report.md").read_text()
     assert "FID" in report_text and "SRA" in report_text and "ST-GCN width 0.125" in report_text
@@ -510,6 +512,36 @@ def test_transfer_strength_blends_each_contents_own_code_with_the_references(tin
     cfg.strength = -1.0
     with pytest.raises(ValueError, match="eval config strength -1.0: give a finite number >= 0"):
         runner.evaluate(workdir, cfg, cache_dir=str(cache), progress=False, write=False)
+
+
+def test_a_prototype_run_also_gets_the_style_named_row(evaluated, tiny_run, tmp_path):
+    # A run with a learned code per style: Table 2 adds the transfer with each reference's style named
+    # (its table row), next to the paper's row that reads the code from the reference.
+    from jaxstyle.training import train
+    from tiny import tiny_config
+    _, folder = evaluated
+    workdir = tmp_path / "prototype"
+    train(tiny_config(tiny_run.cache, **{"model.style_pool": "prototype", "loss.style_class": 1.0}), workdir)
+    run = inference.load_run(workdir)
+    assert run.codes_per_style
+    ds = inference.load_dataset(run, str(tiny_run.cache))
+    cfg = _tiny_eval_config()
+    ctx = protocol.Context(run, ds, evaluators.get_evaluators(ds, cfg, folder, False), cfg)
+    content, ref, target = protocol.transfer_pairs(ds, np.random.default_rng(1000), 16)
+    named = protocol._stylize(ctx, content, ref, named=True)
+    want = run.inject(ctx.motion(content), run.label_codes(ds.style[ref]), ds.mask[content])
+    np.testing.assert_allclose(named, want, **_SAME_WINDOWS)
+    assert not np.allclose(named, protocol._stylize(ctx, content, ref), atol=1e-3)
+
+    rows, _ = protocol.transfer_replication(ctx, 0)
+    assert sorted(rows) == ["model", "named", "no_transfer", "real"]
+    _, logits = ctx.predict("stgcn_style", named, ds.lengths[content], jax.random.key(0))
+    assert rows["named"]["sra"] == pytest.approx(np.mean(logits.argmax(-1) == target))
+    results = runner.evaluate(workdir, cfg, cache_dir=str(tiny_run.cache), evaluators_dir=str(folder),
+                              progress=False, write=False)
+    table = report.tables(results)
+    assert report.NAMED_ROW in table and "the paper's protocol reads the code from the reference" in table
+    assert len(results["transfer"]["named"]["sra"]["values"]) == cfg.replications
 
 
 def test_the_default_strength_keeps_the_settings_key_of_earlier_metrics():

@@ -58,19 +58,21 @@ def _by_label(labels: np.ndarray, indices: np.ndarray) -> dict[int, np.ndarray]:
     return {int(c): indices[labels[indices] == c] for c in np.unique(labels[indices])}
 
 
-def _stylize(ctx: Context, content_idx: np.ndarray, ref_idx: np.ndarray) -> np.ndarray:
+def _stylize(ctx: Context, content_idx: np.ndarray, ref_idx: np.ndarray, named: bool = False) -> np.ndarray:
     """Stylized windows of (content window, reference window) pairs.
 
     Each distinct content window goes through the content extractor once and
     each distinct reference through the style extractor once (every content
     meets every style, so a replication repeats both many times); only the
-    injector runs per pair.
+    injector runs per pair. `named`: the run's learned code of each reference's
+    style label instead of the reference's own code (``Run.codes_per_style``).
     """
     run, ds = ctx.run, ctx.ds
     contents, c_of = np.unique(content_idx, return_inverse=True)
     refs, r_of = np.unique(ref_idx, return_inverse=True)
     over = batching.over_batches
-    code = over(run.style_code, ctx.motion(refs), ds.mask[refs], ds.style[refs])
+    code = (run.label_codes(ds.style[refs]) if named
+            else over(run.style_code, ctx.motion(refs), ds.mask[refs], ds.style[refs]))
     cf = over(run.content_features, ctx.motion(contents), ds.mask[contents])
     a = strength(ctx.cfg)
     if a == 1.0:
@@ -156,17 +158,15 @@ def transfer_replication(ctx: Context, r: int) -> tuple[dict[str, dict[str, floa
     rng = np.random.default_rng(1000 + r)
     key = jax.random.key(1000 + r)
     content, ref, target = transfer_pairs(ds, rng, int(ctx.cfg.transfer_contents))
-    out = _stylize(ctx, content, ref)
-    lengths = ds.lengths[content]
-    f_out, lg_act = ctx.predict("stgcn_action", out, lengths, key)
-    _, lg_sty = ctx.predict("stgcn_style", out, lengths, key)
     unique = np.unique(content)
     f_real, lg_real_act = ctx.predict("stgcn_action", ctx.motion(unique), ds.lengths[unique], key)
     _, lg_real_sty = ctx.predict("stgcn_style", ctx.motion(unique), ds.lengths[unique], key)
     same = np.searchsorted(unique, content)  # doing nothing: each content as it is
-    model = {"cra": metrics.accuracy(lg_act, ds.action[content]),
-             "sra": metrics.accuracy(lg_sty, target),
-             "fmd": metrics.frechet_or_unavailable(f_real, f_out)}
+    model, lg_act, lg_sty = _transfer_scores(ctx, _stylize(ctx, content, ref), content, target, key, f_real)
+    rows = {"model": model}
+    if ctx.run.codes_per_style and not ctx.run.label_conditioned:  # ours: the style named, not read
+        rows["named"], _, _ = _transfer_scores(ctx, _stylize(ctx, content, ref, named=True), content, target,
+                                               key, f_real)
     real = {"cra": metrics.accuracy(lg_real_act, ds.action[unique]),
             "sra": metrics.accuracy(lg_real_sty, ds.style[unique]),
             "fmd": metrics.frechet_or_unavailable(f_real, f_real)}
@@ -175,7 +175,19 @@ def transfer_replication(ctx: Context, r: int) -> tuple[dict[str, dict[str, floa
                 "fmd": metrics.frechet_or_unavailable(f_real, f_real[same])}
     preds = {"cra_true": ds.action[content], "cra_pred": lg_act.argmax(-1),
              "sra_true": target, "sra_pred": lg_sty.argmax(-1)}
-    return {"model": model, "real": real, "no_transfer": identity}, preds
+    return {**rows, "real": real, "no_transfer": identity}, preds
+
+
+def _transfer_scores(ctx: Context, out: np.ndarray, content: np.ndarray, target: np.ndarray, key: jax.Array,
+                     f_real: np.ndarray) -> tuple[dict[str, float], np.ndarray, np.ndarray]:
+    """CRA, SRA and FMD of stylized windows `out` of `content` windows meant to be in styles `target`,
+    and the action and style evaluators' logits."""
+    lengths = ctx.ds.lengths[content]
+    f_out, lg_act = ctx.predict("stgcn_action", out, lengths, key)
+    _, lg_sty = ctx.predict("stgcn_style", out, lengths, key)
+    scores = {"cra": metrics.accuracy(lg_act, ctx.ds.action[content]), "sra": metrics.accuracy(lg_sty, target),
+              "fmd": metrics.frechet_or_unavailable(f_real, f_out)}
+    return scores, lg_act, lg_sty
 
 
 def ground_truth_replication(ctx: Context, r: int) -> dict[str, float] | None:

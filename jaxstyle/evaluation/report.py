@@ -42,6 +42,13 @@ def _table(title: str, columns, rows: list[tuple[str, dict]], markdown: bool) ->
                      + [fmt.format(*r) for r in body])
 
 
+# Runs with a learned code per style (the prototype code) also get Table 2 with each reference's style named
+# instead of read from the reference: ours, not the paper's protocol.
+NAMED_ROW = "Ours, style named (not the paper's)"
+NAMED_NOTE = ("  (style named: each pair's code is the run's learned code of the reference's style label, "
+              "as `stylize --style-label` uses; the paper's protocol reads the code from the reference, row Ours)")
+
+
 def tables(results: dict[str, Any], markdown: bool = False) -> str:
     """Table 1 (generation), Table 2 (style transfer) and, on synthetic data, the ground-truth error."""
     n = results["replications"]
@@ -58,10 +65,13 @@ def tables(results: dict[str, Any], markdown: bool = False) -> str:
     if tr:
         strength = results.get("strength", 1.0)
         at = "" if strength == 1.0 else f", transfer strength {strength:g}"
+        rows = [("Real", tr["real"]), ("No transfer (content unchanged)", tr["no_transfer"]), ("Ours", tr["model"])]
+        if "named" in tr:
+            rows.append((NAMED_ROW, tr["named"]))
         out.append(_table(f"Table 2 - style transfer on the validation split{tag} ({n} replications{at})",
-                          TRANSFER_COLUMNS, [("Real", tr["real"]), ("No transfer (content unchanged)",
-                                                                   tr["no_transfer"]), ("Ours", tr["model"])],
-                          markdown))
+                          TRANSFER_COLUMNS, rows, markdown))
+        if "named" in tr:
+            out.append(NAMED_NOTE)
     gt = results.get("ground_truth")
     if gt:
         h = results.get("height", float("nan"))
