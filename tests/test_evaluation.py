@@ -537,11 +537,19 @@ def test_a_prototype_run_also_gets_the_style_named_row(evaluated, tiny_run, tmp_
     assert sorted(rows) == ["model", "named", "no_transfer", "real"]
     _, logits = ctx.predict("stgcn_style", named, ds.lengths[content], jax.random.key(0))
     assert rows["named"]["sra"] == pytest.approx(np.mean(logits.argmax(-1) == target))
-    results = runner.evaluate(workdir, cfg, cache_dir=str(tiny_run.cache), evaluators_dir=str(folder),
-                              progress=False, write=False)
+    kwargs = dict(cache_dir=str(tiny_run.cache), evaluators_dir=str(folder), progress=False)
+    results = runner.evaluate(workdir, cfg, **kwargs)
     table = report.tables(results)
     assert report.NAMED_ROW in table and "the paper's protocol reads the code from the reference" in table
     assert len(results["transfer"]["named"]["sra"]["values"]) == cfg.replications
+    # A metrics.json from before the row existed is not current for such a run: it is computed again.
+    saved = json.loads((workdir / "metrics.json").read_text())
+    assert runner.load_or_evaluate(workdir, cfg, **kwargs) == saved
+    del saved["transfer"]["named"]
+    (workdir / "metrics.json").write_text(json.dumps(saved))
+    again = runner.load_or_evaluate(workdir, cfg, **kwargs)
+    for metric in ("cra", "sra"):  # (the FMD is unavailable at this size: NaN, which equals nothing)
+        assert again["transfer"]["named"][metric] == results["transfer"]["named"][metric]
 
 
 def test_the_default_strength_keeps_the_settings_key_of_earlier_metrics():

@@ -168,9 +168,13 @@ def load_or_evaluate(ckpt: str | pathlib.Path, cfg, reuse: bool = True, **kwargs
     if reuse and path.is_file():
         try:
             previous = json.loads(path.read_text())
-            run_step = inference.load_run(ckpt).step
-            if previous.get("eval_settings") == eval_settings_key(cfg) and previous.get("step") == run_step:
-                logging.info("%s: using its metrics.json (step %d, same settings)", ckpt, run_step)
+            run = inference.load_run(ckpt)
+            # A run with a code per style has a "named" transfer row that older metrics.json files lack.
+            rows_missing = (run.codes_per_style and not run.label_conditioned and previous.get("transfer")
+                            and "named" not in previous["transfer"])
+            if (previous.get("eval_settings") == eval_settings_key(cfg) and previous.get("step") == run.step
+                    and not rows_missing):
+                logging.info("%s: using its metrics.json (step %d, same settings)", ckpt, run.step)
                 return previous
         except (json.JSONDecodeError, RunError, KeyError):
             pass
