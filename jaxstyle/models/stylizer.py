@@ -26,8 +26,8 @@ class ProjectionHead(nnx.Module):
 
 
 class ActionAdversary(nnx.Module):
-    """What the style path hands on ([B, ...], IN_FEATURES values per sample) -> action logits [B, A]
-    through a gradient reversal: the classifier learns to read the action from it while the style
+    """Features of the style path [B, ...] (`in_features` values per sample) -> action logits [B, A]
+    through a gradient reversal: the classifier learns to read the action from them while the style
     extractor learns to hide it (not in the paper)."""
 
     def __init__(self, in_features: int, dim: int, num_actions: int, *, rngs: nnx.Rngs):
