@@ -70,6 +70,8 @@ def judge_run(ckpt: str, data: pathlib.Path, judge: Judge | None, strength: floa
     run = inference.load_pretrained(branches=("stylizer",)) if ckpt == BUNDLED else inference.load_run(ckpt)
     ds = inference.load_dataset(run)
     judge = judge or Judge(ds)
+    if by_name and not run.codes_per_style:
+        return judge, [], None  # the paper's per-joint code has no code per style to name
     files = {f.name: f for f in xia.index_files(data)}
     contents = sorted(n for n, f in files.items() if f.style == "neutral" and not n.startswith("neutral_01_001"))
     refs = {f.style: n for n, f in sorted(files.items()) if f.action == "walk" and n.endswith("_000.bvh")}
@@ -90,7 +92,8 @@ def judge_run(ckpt: str, data: pathlib.Path, judge: Judge | None, strength: floa
             base_kept += base["action"] == action
             base_styled += base["style"] == target
             total += 1
-            rows.append(f"  {name:22s} ({tag:5s}) + {style if by_name else ref_name:22s} -> style {run.styles[got['style']]:10s} "
+            source = style if by_name else ref_name
+            rows.append(f"  {name:22s} ({tag:5s}) + {source:22s} -> style {run.styles[got['style']]:10s} "
                         f"action {run.actions[got['action']]}")
     return judge, rows, (styled, kept, base_styled, base_kept, total)
 
@@ -113,6 +116,9 @@ def main():
                 name = (ckpt if args.strength is None else f"{ckpt} at strength {strength:g}") + (
                     ", named" if by_name else "")
                 judge, rows, counts = judge_run(ckpt, pathlib.Path(args.data), judge, strength, by_name)
+                if counts is None:
+                    print(f"{name}: skipped (this run has no learned code per style to name)")
+                    continue
                 if args.verbose:
                     print(name)
                     print("\n".join(rows))
