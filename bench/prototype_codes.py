@@ -52,7 +52,7 @@ def measure(ckpt: str, cfg, replication: int) -> dict:
     ctx = protocol.Context(run, ds, evaluators.get_evaluators(ds, cfg, folder, False), cfg)
     res, _ = protocol.transfer_replication(ctx, replication)
     row = {"mixture": (res["model"]["cra"], res["model"]["sra"])}
-    if not run.codes_per_style or run.label_conditioned:
+    if not protocol.has_named_row(run):
         return row
     val = ds.val_indices
     predicted = dict(zip(val.tolist(), _classifier_predictions(run, ds, val).tolist()))

@@ -152,6 +152,12 @@ def transfer_pairs(ds: MotionDataset, rng: np.random.Generator, max_contents: in
     return np.asarray(content_idx), np.asarray(ref_idx), np.asarray(target)
 
 
+def has_named_row(run) -> bool:
+    """Whether Table 2 gets the "style named" row for this run: a learned code per style that its
+    reference path does not already use (a label-conditioned run's own row is the named one)."""
+    return run.codes_per_style and not run.label_conditioned
+
+
 def transfer_replication(ctx: Context, r: int) -> tuple[dict[str, dict[str, float]], dict[str, np.ndarray]]:
     """One replication of Table 2, and the predictions (for the confusion matrices)."""
     ds = ctx.ds
@@ -164,7 +170,7 @@ def transfer_replication(ctx: Context, r: int) -> tuple[dict[str, dict[str, floa
     same = np.searchsorted(unique, content)  # doing nothing: each content as it is
     model, lg_act, lg_sty = _transfer_scores(ctx, _stylize(ctx, content, ref), content, target, key, f_real)
     rows = {"model": model}
-    if ctx.run.codes_per_style and not ctx.run.label_conditioned:  # ours: the style named, not read
+    if has_named_row(ctx.run):  # ours: the style named, not read from the reference
         rows["named"], _, _ = _transfer_scores(ctx, _stylize(ctx, content, ref, named=True), content, target,
                                                key, f_real)
     real = {"cra": metrics.accuracy(lg_real_act, ds.action[unique]),

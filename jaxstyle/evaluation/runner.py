@@ -169,8 +169,8 @@ def load_or_evaluate(ckpt: str | pathlib.Path, cfg, reuse: bool = True, **kwargs
         try:
             previous = json.loads(path.read_text())
             run = inference.load_run(ckpt)
-            # A run with a code per style has a "named" transfer row that older metrics.json files lack.
-            rows_missing = (run.codes_per_style and not run.label_conditioned and previous.get("transfer")
+            # A run with the "named" transfer row: older metrics.json files lack it.
+            rows_missing = (protocol.has_named_row(run) and previous.get("transfer")
                             and "named" not in previous["transfer"])
             if (previous.get("eval_settings") == eval_settings_key(cfg) and previous.get("step") == run.step
                     and not rows_missing):
