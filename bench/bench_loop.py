@@ -16,7 +16,6 @@ figures only; it asserts nothing about time.
 """
 
 import argparse
-import importlib.util
 import pathlib
 import statistics
 import sys
@@ -28,15 +27,13 @@ sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
 import jax  # noqa: E402
 import numpy as np  # noqa: E402
 
+from jaxstyle.config import from_file  # noqa: E402
 from jaxstyle.training import loop  # noqa: E402
 from jaxstyle.training.metrics import MetricsWriter  # noqa: E402
 
 
 def _config(path: str, data_dir: str, steps: int, log_every: int, stylizer_only: bool):
-    spec = importlib.util.spec_from_file_location("bench_loop_config", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    config = module.get_config()
+    config = from_file(path)
     if data_dir:
         config.data_dir = data_dir
     config.train.num_steps = steps

@@ -17,8 +17,9 @@ stylizer: Table 5 reports CRA and SRA, which do not involve the generator.
 The default workdir is runs/ablation-<variant>[-xia].
 """
 
-import importlib.util
 import pathlib
+
+from jaxstyle.config import from_file
 
 VARIANTS = {
     "full": dict(),
@@ -35,11 +36,7 @@ VARIANTS = {
 
 
 def _base(name: str):
-    path = pathlib.Path(__file__).with_name({"synthetic": "quickstart.py", "xia": "xia.py"}[name])
-    spec = importlib.util.spec_from_file_location(f"jaxstyle_config_{name}", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module.get_config()
+    return from_file(pathlib.Path(__file__).with_name({"synthetic": "quickstart.py", "xia": "xia.py"}[name]))
 
 
 def get_config(arg: str = "full"):

@@ -34,8 +34,9 @@ The bound (synthetic only) replaces the reference by a learned code per style la
 the exact pairs alone: how well content + target style label -> true rendering can be learned here.
 """
 
-import importlib.util
 import pathlib
+
+from jaxstyle.config import from_file
 
 RESTYLE = dict(
     model=dict(content_residual=True, injection="residual", output_residual=True),
@@ -55,19 +56,11 @@ VARIANTS = {
 }
 
 
-def _load(file_name: str):
-    path = pathlib.Path(__file__).with_name(file_name)
-    spec = importlib.util.spec_from_file_location(f"jaxstyle_config_{path.stem}", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module.get_config()
-
-
 def get_config(arg: str = "xia"):
     if arg not in VARIANTS:
         raise ValueError(f"unknown variant {arg!r}; expected one of {', '.join(VARIANTS)}")
     file_name, changes, generator = VARIANTS[arg]
-    config = _load(file_name)
+    config = from_file(pathlib.Path(__file__).with_name(file_name))
     config.train.generator = generator
     for section, values in changes.items():
         for key, value in values.items():

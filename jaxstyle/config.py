@@ -6,7 +6,20 @@ Every field can be overridden on the command line, e.g.
 
 from __future__ import annotations
 
+import importlib.util
+import pathlib
+
 import ml_collections
+
+
+def from_file(path: str | pathlib.Path, arg: str | None = None) -> ml_collections.ConfigDict:
+    """The config of a config file (its ``get_config``, given `arg` when there is one), as train.py's
+    ``--config path[:arg]`` reads it; for configs built on other configs, the benches and the tests."""
+    path = pathlib.Path(path)
+    spec = importlib.util.spec_from_file_location(f"jaxstyle_config_{path.stem}", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.get_config() if arg is None else module.get_config(arg)
 
 
 def base_config() -> ml_collections.ConfigDict:

@@ -1,10 +1,10 @@
 """The shipped configs: each loads, the paper's stays the paper's, the restyling variants switch on their levers."""
 
-import importlib.util
 import pathlib
 
 import pytest
 
+from jaxstyle.config import from_file
 from jaxstyle.models import ModelConfig
 from jaxstyle.training.losses_config import LossConfig
 
@@ -12,10 +12,7 @@ CONFIGS = pathlib.Path(__file__).resolve().parents[1] / "configs"
 
 
 def _get(name, arg=None):
-    spec = importlib.util.spec_from_file_location(f"cfg_{name}", CONFIGS / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module.get_config(arg) if arg is not None else module.get_config()
+    return from_file(CONFIGS / f"{name}.py", arg)
 
 
 def test_paper_configs_keep_every_option_of_ours_off():
