@@ -30,6 +30,12 @@ What it changes against the paper's model (configs/xia.py, configs/ablation.py:f
                           CRA and SRA; on synthetic data it cost SRA, so the synthetic variants keep
                           the per-joint code; RESULTS.md). With it, loss.style_cycle and
                           loss.style_swap are off: one code per style leaves them nothing to teach.
+  model.latent_prior      "fitted" with loss.kl=1e-3 (Xia, the generator): sampling draws z from each
+                          action's Gaussian fitted to the training windows' posteriors, and the weaker
+                          KL term lets z carry the motion. With the paper's N(0, I) prior the generator
+                          decodes blurred motions of about half the real amplitude, which the residual
+                          stylizer keeps (the paper's AdaIN stylizer puts the reference's amplitude in);
+                          stylized generation then lost FID and accuracy (RESULTS.md).
 The bound (synthetic only) replaces the reference by a learned code per style label and trains on
 the exact pairs alone: how well content + target style label -> true rendering can be learned here.
 """
@@ -47,8 +53,11 @@ RESTYLE = dict(
 # classifier already picks: both off (on Xia: transfer SRA 46 against 42 with them; RESULTS.md).
 PROTOTYPE = dict(model={**RESTYLE["model"], "style_pool": "prototype"},
                  loss={**RESTYLE["loss"], "style_class": 1.0, "style_cycle": 0.0, "style_swap": 0.0})
+# The generator of the Xia restyling model: z drawn from each action's fitted posterior Gaussian.
+GENERATION = dict(model=dict(latent_prior="fitted"), loss=dict(kl=1e-3))
+XIA = {section: {**PROTOTYPE[section], **GENERATION[section]} for section in ("model", "loss")}
 VARIANTS = {
-    "xia": ("xia.py", PROTOTYPE, True),
+    "xia": ("xia.py", XIA, True),
     "synthetic": ("quickstart.py", RESTYLE, False),
     "unpaired": ("quickstart.py", dict(model=RESTYLE["model"], loss={**RESTYLE["loss"], "pair": 0.0}), False),
     "bound": ("quickstart.py", dict(model={**RESTYLE["model"], "style_source": "label"},

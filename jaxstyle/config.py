@@ -54,6 +54,8 @@ def base_config() -> ml_collections.ConfigDict:
     c.model.mlp_ratio = 2        # hidden units of every MLP = mlp_ratio * D
     c.model.latent_dim = 64      # generator latent z
     c.model.decoder_bases = 16   # generator: learned motion bases mixed by the latent code
+    c.model.latent_prior = "normal"  # generator's z when sampling: "normal" N(0, I); "fitted" (not in the paper): per
+                                     # action, a Gaussian fitted to the training windows' posteriors at every checkpoint
     c.model.blocks = "both"      # "both" (SA and TA), "spatial" (SA only), "temporal" (TA only)
     c.model.layer_norm = True    # pre-LayerNorm in SA/TA blocks
     c.model.projection_head = True  # MLP head before each contrastive loss (as in Khosla et al.)

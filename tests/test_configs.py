@@ -25,6 +25,7 @@ def test_paper_configs_keep_every_option_of_ours_off():
         assert loss.style_consistency == loss.style_class == 0.0
         assert config.data.representation == "local"
         assert model.style_pool == "joint" and not model.action_adversary
+        assert model.latent_prior == "normal" and config.loss.kl == 1e-2
 
 
 @pytest.mark.parametrize("variant,dataset,generator", [("xia", "xia", True), ("synthetic", "synthetic", False),
@@ -45,6 +46,8 @@ def test_restyling_variants(variant, dataset, generator):
     assert (model.style_pool == "prototype") == (loss.style_class > 0) == (variant == "xia")
     if variant in ("xia", "synthetic", "unpaired"):
         assert (loss.style_cycle > 0) == (loss.style_swap > 0) == (variant != "xia")
+    # Only the Xia model trains the generator, and samples it from the fitted prior with the weaker KL term.
+    assert (model.latent_prior == "fitted") == (config.loss.kl == 1e-3) == (variant == "xia")
 
 
 def test_unknown_variant_is_named():

@@ -8,6 +8,7 @@ import pytest
 from flax import nnx
 
 from jaxstyle.models import ModelConfig, MotionGenerator, Stylizer
+from jaxstyle.models.motion_generator import fit_prior
 
 CFG = ModelConfig(frames=8, dim=16, depth=1, heads=2, latent_dim=8)
 
@@ -62,6 +63,8 @@ def test_bad_model_config():
         ModelConfig(blocks="both_ways")
     with pytest.raises(ValueError, match="multiple of model.heads"):
         ModelConfig(dim=30, heads=4)
+    with pytest.raises(ValueError, match="model.latent_prior must be one of normal, fitted, got 'gmm'"):
+        ModelConfig(latent_prior="gmm")
 
 
 def test_generator_reconstructs_and_samples_diverse_motions():
@@ -79,3 +82,48 @@ def test_generator_reconstructs_and_samples_diverse_motions():
     # The action label matters.
     c = model.decode(jnp.zeros((2, 8)), jnp.asarray([0, 4]))
     assert float(jnp.abs(c[0] - c[1]).mean()) > 1e-4
+
+
+def test_the_papers_generator_samples_z_from_the_standard_normal_and_holds_no_prior():
+    model = MotionGenerator(CFG, rngs=nnx.Rngs(0))
+    assert not hasattr(model, "prior_mean") and not hasattr(model, "prior_scale")
+    action, key = jnp.asarray([0, 1, 2]), jax.random.key(3)
+    z = jax.random.normal(key, (3, CFG.latent_dim))
+    np.testing.assert_array_equal(model.sample(action, key), model.decode(z, action))
+
+
+def test_fitted_prior_draws_z_from_each_actions_gaussian():
+    cfg = ModelConfig(frames=8, dim=16, depth=1, heads=2, latent_dim=8, latent_prior="fitted")
+    model = MotionGenerator(cfg, rngs=nnx.Rngs(0))
+    action, key = jnp.asarray([0, 1, 1]), jax.random.key(3)
+    eps = jax.random.normal(key, (3, cfg.latent_dim))
+    # Before any fit, the prior is N(0, I): the paper's draw.
+    np.testing.assert_allclose(model.sample(action, key), model.decode(eps, action), atol=1e-6)
+    rng = np.random.default_rng(0)
+    mean = rng.normal(size=(cfg.num_actions, cfg.latent_dim)).astype(np.float32)
+    scale = np.tril(rng.normal(size=(cfg.num_actions, cfg.latent_dim, cfg.latent_dim))).astype(np.float32)
+    model.prior_mean[...], model.prior_scale[...] = mean, scale
+    z = mean[np.asarray(action)] + np.einsum("bij,bj->bi", scale[np.asarray(action)], np.asarray(eps))
+    np.testing.assert_allclose(model.sample(action, key), model.decode(jnp.asarray(z), action), atol=1e-5)
+
+
+def test_fit_prior_matches_the_moments_of_each_actions_posteriors():
+    rng = np.random.default_rng(0)
+    mean, log_var = rng.normal(size=(7, 3)), rng.normal(size=(7, 3)) * 0.3
+    actions = np.asarray([0, 0, 0, 2, 2, 2, 2])
+    prior_mean, prior_scale = fit_prior(mean, log_var, actions, num_actions=4)
+    assert prior_mean.shape == (4, 3) and prior_scale.shape == (4, 3, 3)
+    for a, rows in ((0, [0, 1, 2]), (2, [3, 4, 5, 6])):
+        np.testing.assert_allclose(prior_mean[a], mean[rows].mean(0), atol=1e-6)
+        spread = mean[rows] - mean[rows].mean(0)
+        cov = spread.T @ spread / len(rows) + np.diag(np.exp(log_var[rows]).mean(0))
+        np.testing.assert_allclose(prior_scale[a] @ prior_scale[a].T, cov, atol=1e-5)
+        np.testing.assert_array_equal(np.triu(prior_scale[a], 1), 0)
+    # Actions without windows keep N(0, I).
+    for a in (1, 3):
+        np.testing.assert_array_equal(prior_mean[a], 0)
+        np.testing.assert_array_equal(prior_scale[a], np.eye(3))
+    # One window: its own posterior.
+    m1, s1 = fit_prior(mean[:1], log_var[:1], np.asarray([1]), num_actions=2)
+    np.testing.assert_allclose(m1[1], mean[0], atol=1e-6)
+    np.testing.assert_allclose(s1[1], np.diag(np.exp(0.5 * log_var[0])), atol=1e-6)

@@ -14,9 +14,11 @@ import jax
 import numpy as np
 import optax
 import pytest
+from flax import nnx
 
 from jaxstyle import inference
 from jaxstyle.models import ModelConfig
+from jaxstyle.models.motion_generator import fit_prior
 from jaxstyle.training import TrainingError, sharding, state, train
 from jaxstyle.training.checkpoint import Checkpoints
 from jaxstyle.training.feature_eval import feature_separation
@@ -347,3 +349,28 @@ def test_progress_bar_only_on_a_terminal_and_when_asked(monkeypatch):
     assert bar.bar.n == 3 and bar.bar.postfix == "loss 0.5"
     bar.close()
     assert "replications" in sys.stderr.getvalue() and "3/5" in sys.stderr.getvalue()
+
+
+def test_fitted_latent_prior_is_written_at_every_checkpoint_and_changes_no_training(cache, tmp_path):
+    settings = {"train.stylizer": False, "train.num_steps": 2, "train.checkpoint_every": 1, "train.log_every": 1}
+    train(tiny_config(cache, **settings), tmp_path / "normal")
+    train(tiny_config(cache, **settings, **{"model.latent_prior": "fitted"}), tmp_path / "fitted")
+    run = inference.load_run(tmp_path / "fitted")
+    ds = inference.load_dataset(run)
+    model = state.merge(run.graphdefs["generator"], run.params["generator"])
+    rows = ds.train_indices
+    mean, log_var = model.encode(ds.normalize(ds.windows[rows]), ds.mask[rows], ds.action[rows])
+    prior_mean, prior_scale = fit_prior(np.asarray(mean), np.asarray(log_var), ds.action[rows],
+                                        model.cfg.num_actions)
+    np.testing.assert_allclose(model.prior_mean[...], prior_mean, atol=1e-5)
+    np.testing.assert_allclose(model.prior_scale[...], prior_scale, atol=1e-5)
+    assert not np.allclose(prior_mean, 0.0)
+    # Each checkpoint holds the fit of its own step.
+    early = _restore(tmp_path / "fitted", 1)["generator"]["params"]
+    assert not np.allclose(np.asarray(early["prior_mean"]["value"]), prior_mean)
+    # No loss reads the prior: every other parameter trains exactly as with the paper's N(0, I).
+    normal = inference.load_run(tmp_path / "normal").params["generator"]
+    fitted = {k: v for k, v in nnx.to_flat_state(run.params["generator"]) if k[0] not in ("prior_mean", "prior_scale")}
+    assert len(fitted) == len(list(nnx.to_flat_state(normal)))
+    for k, v in nnx.to_flat_state(normal):
+        np.testing.assert_array_equal(np.asarray(v[...]), np.asarray(fitted[k][...]), err_msg=str(k))

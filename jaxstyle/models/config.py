@@ -14,6 +14,7 @@ BLOCK_SETS = ("both", "spatial", "temporal")
 STYLE_SOURCES = ("reference", "label")
 INJECTIONS = ("adain", "residual")
 STYLE_POOLS = ("joint", "global", "prototype")
+LATENT_PRIORS = ("normal", "fitted")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -28,6 +29,7 @@ class ModelConfig:
     mlp_ratio: int = _DEFAULTS.mlp_ratio
     latent_dim: int = _DEFAULTS.latent_dim
     decoder_bases: int = _DEFAULTS.decoder_bases
+    latent_prior: str = _DEFAULTS.latent_prior
     num_actions: int = 6
     num_styles: int = 8
     blocks: str = _DEFAULTS.blocks
@@ -48,6 +50,8 @@ class ModelConfig:
             raise ValueError(f"model.injection must be one of {', '.join(INJECTIONS)}, got {self.injection!r}")
         if self.style_pool not in STYLE_POOLS:
             raise ValueError(f"model.style_pool must be one of {', '.join(STYLE_POOLS)}, got {self.style_pool!r}")
+        if self.latent_prior not in LATENT_PRIORS:
+            raise ValueError(f"model.latent_prior must be one of {', '.join(LATENT_PRIORS)}, got {self.latent_prior!r}")
         if self.style_source == "label" and (self.action_adversary or self.style_pool != "joint"):
             raise ValueError("model.style_source='label' takes its code from the style label, so neither "
                              "loss.action_adversary nor a model.style_pool other than 'joint' (both act on a reference's "

@@ -7,12 +7,22 @@ maps (z, action) to a code c, starts from learned frame-and-joint queries plus
 c plus a mix of K learned motion bases weighted by c (so that c can shift
 phase and timing, not only scale), and refines them with L x (SA, TA) before
 a linear map to positions. Sampling z ~ N(0, I) gives different motions of one action.
+
+With ``latent_prior="fitted"`` (ours, not the paper's), sampling draws z from a
+Gaussian per action instead: the moments of the training windows' posteriors
+of that action (``fit_prior``), which training writes into the network at every
+checkpoint. A VAE whose posteriors do not fill N(0, I) decodes prior draws to
+blurred, average motions; drawn from where its training windows' codes lie, it
+decodes motions of the real windows' amplitude. The prior's mean and scale are
+held as parameters so that checkpoints and exports carry them, but no loss
+reads them: their gradient is zero and Adam leaves them as fitted.
 """
 
 from __future__ import annotations
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 from flax import nnx
 
 from jaxstyle.models.config import ModelConfig
@@ -36,6 +46,9 @@ class MotionGenerator(nnx.Module):
         self.bases = init((cfg.decoder_bases, cfg.frames, cfg.joints, cfg.dim))
         self.decoder = sa_ta_blocks(cfg, rngs=rngs)
         self.out = nnx.Linear(cfg.dim, 3, rngs=rngs)
+        if cfg.latent_prior == "fitted":  # N(0, I) for every action until the first fit
+            self.prior_mean = nnx.Param(jnp.zeros((cfg.num_actions, cfg.latent_dim)))
+            self.prior_scale = nnx.Param(jnp.tile(jnp.eye(cfg.latent_dim), (cfg.num_actions, 1, 1)))
 
     def encode(self, x: jax.Array, mask: jax.Array | None, action: jax.Array) -> tuple[jax.Array, jax.Array]:
         """Posterior mean and log-variance [B, Z] of motions [B, T, J, 3] with actions [B]."""
@@ -62,6 +75,33 @@ class MotionGenerator(nnx.Module):
 
     def sample(self, action: jax.Array, key: jax.Array, frames: int | None = None,
                mask: jax.Array | None = None) -> jax.Array:
-        """New motions [B, T, J, 3] of actions [B], z drawn from N(0, I) with `key`."""
+        """New motions [B, T, J, 3] of actions [B], z drawn with `key` from the latent prior
+        (N(0, I), or each action's fitted Gaussian)."""
         z = jax.random.normal(key, (action.shape[0], self.cfg.latent_dim))
+        if self.cfg.latent_prior == "fitted":
+            mean, scale = (jax.lax.stop_gradient(p[...][action]) for p in (self.prior_mean, self.prior_scale))
+            z = mean + jnp.einsum("bij,bj->bi", scale, z)
         return self.decode(z, action, frames, mask)
+
+
+def fit_prior(mean: np.ndarray, log_var: np.ndarray, actions: np.ndarray,
+              num_actions: int) -> tuple[np.ndarray, np.ndarray]:
+    """Per action, the Gaussian with the moments of the mixture of posteriors N(mean_i, exp(log_var_i)).
+
+    From the posteriors [N, Z] of training windows with actions [N]: the mean [A, Z] and a
+    lower-triangular scale [A, Z, Z] (scale @ scale.T is the covariance: the spread of the
+    posterior means plus the mean posterior variance, which keeps it positive definite however
+    few windows an action has). An action without windows keeps N(0, I).
+    """
+    mean, var = np.asarray(mean, np.float64), np.exp(np.asarray(log_var, np.float64))
+    z = mean.shape[1]
+    means, scales = np.zeros((num_actions, z)), np.tile(np.eye(z), (num_actions, 1, 1))
+    for a in range(num_actions):
+        rows = np.flatnonzero(np.asarray(actions) == a)
+        if len(rows) == 0:
+            continue
+        means[a] = mean[rows].mean(0)
+        spread = mean[rows] - means[a]
+        cov = spread.T @ spread / len(rows) + np.diag(var[rows].mean(0))
+        scales[a] = np.linalg.cholesky(cov)
+    return means.astype(np.float32), scales.astype(np.float32)

@@ -28,7 +28,7 @@ from jaxstyle.progress import Progress
 from jaxstyle.data import augment, pairs
 from jaxstyle.data.sampler import BalancedSampler
 from jaxstyle.models import ModelConfig
-from jaxstyle.training import run_files, sharding, state
+from jaxstyle.training import latent_prior, run_files, sharding, state
 from jaxstyle.training.checkpoint import Checkpoints
 from jaxstyle.training.feature_eval import feature_separation
 from jaxstyle.training.logs import quiet_libraries
@@ -214,8 +214,18 @@ def _run(s: _Session) -> None:
         if "stylizer" in s.branches and (done % int(tc.eval_every) == 0 or done == s.num_steps):
             _evaluate(s, done)
         if done % int(tc.checkpoint_every) == 0 or done == s.num_steps:
+            _fit_latent_prior(s)
             s.ckpt.save(done, {"step": np.asarray(done, np.int64), **s.train_state})
             s.last_good = done
+
+
+def _fit_latent_prior(s: _Session) -> None:
+    """Before a checkpoint, the generator's prior fitted to the training windows (model.latent_prior="fitted")."""
+    if "generator" not in s.branches or s.config.model.get("latent_prior", "normal") != "fitted":
+        return
+    g = s.train_state["generator"]
+    params = latent_prior.refit(s.graphdefs["generator"], g["params"], s.ds)
+    s.train_state["generator"] = {**g, "params": sharding.replicate(params, s.mesh)}
 
 
 def _is_boundary(tc, done: int, num_steps: int, branches: list[str]) -> bool:
