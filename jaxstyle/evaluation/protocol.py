@@ -95,6 +95,25 @@ def generation_sample_count(ds: MotionDataset, cfg) -> int:
     return max(2, min(int(cfg.generation_samples), len(ds.train_indices) // 2))
 
 
+def generated_motions(ctx: Context, gt1: np.ndarray, rng: np.random.Generator,
+                      key: jax.Array) -> tuple[np.ndarray, np.ndarray | None]:
+    """(generated, stylized) motions of Table 1 for the real windows `gt1`.
+
+    One generated motion per window, of its action and length; stylized (None for a run
+    without a stylizer) with a training window of the same style, drawn from `rng`, as reference.
+    """
+    run, ds = ctx.run, ctx.ds
+    actions, styles, mask = ds.action[gt1], ds.style[gt1], ds.mask[gt1]
+    generated = batching.over_batches(lambda a, m, k: run.generate(a, k, m), actions, mask,
+                                      key=jax.random.fold_in(key, 0), size=batching.BATCH)  # draws per batch
+    if not run.has("stylizer"):
+        return generated, None
+    by_style = _by_label(ds.style, ds.train_indices)
+    refs = np.asarray([rng.choice(by_style[int(s)]) for s in styles])
+    code = batching.over_batches(run.style_code, ctx.motion(refs), ds.mask[refs], ds.style[refs])
+    return generated, batching.over_batches(run.inject, generated, code, mask)
+
+
 def generation_replication(ctx: Context, r: int) -> dict[str, dict[str, float]]:
     """One replication of Table 1: {'model': {...}, 'real': {...}}."""
     run, ds, cfg = ctx.run, ctx.ds, ctx.cfg
@@ -105,14 +124,9 @@ def generation_replication(ctx: Context, r: int) -> dict[str, dict[str, float]]:
     # the real row compares two different samples (two shuffles of a whole set have FID 0).
     n = generation_sample_count(ds, cfg)
     gt1, gt2 = rng.permutation(train)[:n], rng.permutation(train)[:n]
-    actions, styles, lengths, mask = ds.action[gt1], ds.style[gt1], ds.lengths[gt1], ds.mask[gt1]
-    motion = batching.over_batches(lambda a, m, k: run.generate(a, k, m), actions, mask,
-                                   key=jax.random.fold_in(key, 0), size=batching.BATCH)  # draws per batch
-    if run.has("stylizer"):
-        by_style = _by_label(ds.style, train)
-        refs = np.asarray([rng.choice(by_style[int(s)]) for s in styles])
-        code = batching.over_batches(run.style_code, ctx.motion(refs), ds.mask[refs], ds.style[refs])
-        motion = batching.over_batches(run.inject, motion, code, mask)
+    actions, styles, lengths = ds.action[gt1], ds.style[gt1], ds.lengths[gt1]
+    generated, stylized = generated_motions(ctx, gt1, rng, key)
+    motion = generated if stylized is None else stylized
     gru_key = jax.random.fold_in(key, 1)
     f_gen, lg_gen = ctx.predict("gru_action", motion, lengths, gru_key)
     f1, lg1 = ctx.predict("gru_action", ctx.motion(gt1), lengths, gru_key)
