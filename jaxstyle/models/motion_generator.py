@@ -13,7 +13,7 @@ Gaussian per action instead: the moments of the training windows' posteriors
 of that action (``fit_prior``), which training writes into the network at every
 checkpoint. A VAE whose posteriors do not fill N(0, I) decodes prior draws to
 blurred, average motions; drawn from where its training windows' codes lie, it
-decodes motions of the real windows' amplitude. The prior's mean and scale are
+decodes motions that move nearly as much as the real windows (RESULTS.md). The prior's mean and scale are
 held as parameters so that checkpoints and exports carry them, but no loss
 reads them: their gradient is zero and Adam leaves them as fitted.
 """
