@@ -102,6 +102,20 @@ def test_incompatible_config_is_refused_on_resume(cache, tmp_path):
         train(tiny_config(cache, **{"train.num_steps": 4, "model.dim": 32}), tmp_path)
 
 
+def test_a_run_from_before_an_option_existed_resumes_with_that_option_at_its_default(cache, tmp_path):
+    train(tiny_config(cache, **{"train.num_steps": 2}), tmp_path)
+    path = tmp_path / "config.json"
+    saved = json.loads(path.read_text())
+    del saved["model"]["latent_prior"]  # as written before model.latent_prior was added
+    path.write_text(json.dumps(saved))
+    train(tiny_config(cache, **{"train.num_steps": 4}), tmp_path)
+    assert Checkpoints(tmp_path, read_only=True).latest_step() == 4
+    # A missing option counts as its default, not as whatever the new config says.
+    path.write_text(json.dumps(saved))
+    with pytest.raises(TrainingError, match=r"model.latent_prior: 'normal' -> 'fitted'"):
+        train(tiny_config(cache, **{"train.num_steps": 6, "model.latent_prior": "fitted"}), tmp_path)
+
+
 def test_batch_size_the_data_cannot_fill(cache, tmp_path):
     from jaxstyle.data import DataError
     with pytest.raises(DataError, match="multiple of 4"):

@@ -56,7 +56,7 @@ def load_data(config: ml_collections.ConfigDict) -> data.MotionDataset:
 def prepare_workdir(workdir: pathlib.Path, config, ds) -> None:
     """Writes the run files, or checks that an existing run directory belongs to this config."""
     if (workdir / "config.json").is_file():
-        saved = run_files.read_config(workdir)
+        saved = run_files.with_defaults(run_files.read_config(workdir))
         info = run_files.read_dataset_info(workdir)
         structural = run_files.config_differences(saved, config, ("model", "dataset"))
         data_changed = info.get("key") != ds.key
