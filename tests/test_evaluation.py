@@ -559,3 +559,36 @@ def test_the_default_strength_keeps_the_settings_key_of_earlier_metrics():
     assert runner.eval_settings_key(cfg) == cache_lib.key_of(before)
     cfg.strength = 1.25
     assert runner.eval_settings_key(cfg) != cache_lib.key_of(before)
+
+
+def test_deterministic_evaluators_score_each_real_window_once_per_evaluation(evaluated, tiny_run, monkeypatch):
+    workdir, cache = tiny_run
+    _, folder = evaluated
+    cfg = _tiny_eval_config()
+    run = inference.load_run(workdir)
+    ds = inference.load_dataset(run, str(cache))
+    ctx = protocol.Context(run, ds, evaluators.get_evaluators(ds, cfg, folder, False), cfg)
+    rows = []
+    predict = evaluators.Evaluator.predict
+
+    def counted(self, motion, *args, **kwargs):
+        rows.append((self.name, len(motion)))
+        return predict(self, motion, *args, **kwargs)
+
+    monkeypatch.setattr(evaluators.Evaluator, "predict", counted)
+    key = jax.random.key(0)
+    first, second = ds.val_indices[[4, 0, 2, 0]], ds.val_indices[[1, 2, 5, 4, 1]]
+    for indices, computed in ((first, 3), (second, 2), (first, 0)):
+        rows.clear()
+        features, logits = ctx.predict_windows("stgcn_style", indices, key)
+        assert sum(n for _, n in rows) == computed  # only the windows not scored before
+        fresh = predict(ctx.evaluators["stgcn_style"], ctx.motion(indices), ds.lengths[indices], key)
+        np.testing.assert_allclose(features, fresh[0], rtol=1e-5, atol=1e-6)
+        np.testing.assert_allclose(logits, fresh[1], rtol=1e-5, atol=1e-6)
+    assert not ctx.evaluators["gru_action"].deterministic  # its initial state is drawn: called every time
+    rows.clear()
+    for _ in range(2):
+        features, _ = ctx.predict_windows("gru_action", first, key)
+    assert rows == [("gru_action", 4), ("gru_action", 4)]
+    np.testing.assert_array_equal(features, predict(ctx.evaluators["gru_action"], ctx.motion(first),
+                                                    ds.lengths[first], key)[0])

@@ -92,6 +92,11 @@ class Evaluator:
     def target(self) -> str:
         return KINDS[self.name][1]
 
+    @property
+    def deterministic(self) -> bool:
+        """Whether a window's result is the same in every call (the ST-GCNs; the GRU draws its initial state)."""
+        return KINDS[self.name][0] != "gru"
+
     def predict(self, motion: np.ndarray, lengths: np.ndarray, key: jax.Array,
                 batch: int | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Features [N, F] and logits [N, C] of windows [N, T, J, 3] with valid lengths [N].

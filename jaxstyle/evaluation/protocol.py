@@ -46,12 +46,36 @@ class Context:
     ds: MotionDataset
     evaluators: dict[str, Evaluator]
     cfg: Any
+    kept: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]] = dataclasses.field(default_factory=dict, repr=False)
 
     def motion(self, indices: np.ndarray) -> np.ndarray:
         return self.ds.normalize(self.ds.windows[indices])
 
     def predict(self, name: str, motion: np.ndarray, lengths: np.ndarray, key: jax.Array):
         return self.evaluators[name].predict(motion, lengths, key)
+
+    def predict_windows(self, name: str, indices: np.ndarray, key: jax.Array) -> tuple[np.ndarray, np.ndarray]:
+        """`predict` on the dataset's own windows `indices`.
+
+        A deterministic evaluator (the ST-GCNs) gives a window the same result in every
+        replication, and its rows do not depend on the batch they run in; so each window is
+        computed once per evaluation and kept. The GRU draws per call and is always called.
+        """
+        evaluator = self.evaluators[name]
+        if not evaluator.deterministic:
+            return evaluator.predict(self.motion(indices), self.ds.lengths[indices], key)
+        done = np.flatnonzero(self.kept[name][0]) if name in self.kept else np.zeros(0, np.int64)
+        missing = np.setdiff1d(indices, done)
+        if len(missing):  # in BATCH-row batches, the shape the replications' other calls compile anyway
+            f, logits = evaluator.predict(self.motion(missing), self.ds.lengths[missing], key, batching.BATCH)
+            if name not in self.kept:
+                n = self.ds.num_windows
+                self.kept[name] = (np.zeros(n, bool), np.zeros((n, f.shape[1]), f.dtype),
+                                   np.zeros((n, logits.shape[1]), logits.dtype))
+            have, features, all_logits = self.kept[name]
+            have[missing], features[missing], all_logits[missing] = True, f, logits
+        _, features, all_logits = self.kept[name]
+        return features[indices], all_logits[indices]
 
 
 def _by_label(labels: np.ndarray, indices: np.ndarray) -> dict[int, np.ndarray]:
@@ -145,7 +169,7 @@ def generation_replication(ctx: Context, r: int) -> dict[str, dict[str, float]]:
     }
     if run.has("stylizer"):
         _, lg_style = ctx.predict("stgcn_style", motion, lengths, key)
-        _, lg_real = ctx.predict("stgcn_style", ctx.motion(gt1), lengths, key)
+        _, lg_real = ctx.predict_windows("stgcn_style", gt1, key)
         model["sra"] = metrics.accuracy(lg_style, styles)
         real["sra"] = metrics.accuracy(lg_real, styles)
     return {"model": model, "real": real}
@@ -179,8 +203,8 @@ def transfer_replication(ctx: Context, r: int) -> tuple[dict[str, dict[str, floa
     key = jax.random.key(1000 + r)
     content, ref, target = transfer_pairs(ds, rng, int(ctx.cfg.transfer_contents))
     unique = np.unique(content)
-    f_real, lg_real_act = ctx.predict("stgcn_action", ctx.motion(unique), ds.lengths[unique], key)
-    _, lg_real_sty = ctx.predict("stgcn_style", ctx.motion(unique), ds.lengths[unique], key)
+    f_real, lg_real_act = ctx.predict_windows("stgcn_action", unique, key)
+    _, lg_real_sty = ctx.predict_windows("stgcn_style", unique, key)
     same = np.searchsorted(unique, content)  # doing nothing: each content as it is
     model, lg_act, lg_sty = _transfer_scores(ctx, _stylize(ctx, content, ref), content, target, key, f_real)
     rows = {"model": model}
