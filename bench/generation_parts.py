@@ -72,7 +72,7 @@ def measure(ckpt: str, replications: int, prior: str) -> dict[str, np.ndarray]:
                                                               False), cfg)
     rows: dict[str, list] = {"real windows": [], "generated": [], "generated, stylized": [],
                              "real of another style, stylized": []}
-    by_action = {int(a): ds.train_indices[ds.action[ds.train_indices] == a] for a in np.unique(ds.action)}
+    by_action, by_style = (protocol._by_label(labels, ds.train_indices) for labels in (ds.action, ds.style))
     for r in range(replications):
         rng, key = np.random.default_rng(r), jax.random.key(r)
         n = protocol.generation_sample_count(ds, cfg)
@@ -83,7 +83,7 @@ def measure(ckpt: str, replications: int, prior: str) -> dict[str, np.ndarray]:
         # Real windows of the same action in another style, restyled into gt1's style with its own reference.
         other = np.asarray([rng.choice(pool[ds.style[pool] != s]) if np.any(ds.style[pool] != s) else rng.choice(pool)
                             for pool, s in ((by_action[int(a)], ds.style[i]) for a, i in zip(ds.action[gt1], gt1))])
-        refs = np.asarray([rng.choice(ds.train_indices[ds.style[ds.train_indices] == ds.style[i]]) for i in gt1])
+        refs = np.asarray([rng.choice(by_style[int(ds.style[i])]) for i in gt1])
         code = batching.over_batches(run.style_code, ctx.motion(refs), ds.mask[refs], ds.style[refs])
         restyled = batching.over_batches(run.inject, ctx.motion(other), code, ds.mask[gt1])
         for name, motion in (("real windows", ctx.motion(gt1)), ("generated", generated),

@@ -64,8 +64,7 @@ class Context:
         evaluator = self.evaluators[name]
         if not evaluator.deterministic:
             return evaluator.predict(self.motion(indices), self.ds.lengths[indices], key)
-        done = np.flatnonzero(self.kept[name][0]) if name in self.kept else np.zeros(0, np.int64)
-        missing = np.setdiff1d(indices, done)
+        missing = np.unique(indices if name not in self.kept else indices[~self.kept[name][0][indices]])
         if len(missing):  # in BATCH-row batches, the shape the replications' other calls compile anyway
             f, logits = evaluator.predict(self.motion(missing), self.ds.lengths[missing], key, batching.BATCH)
             if name not in self.kept:

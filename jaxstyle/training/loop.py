@@ -221,7 +221,7 @@ def _run(s: _Session) -> None:
 
 def _fit_latent_prior(s: _Session) -> None:
     """Before a checkpoint, the generator's prior fitted to the training windows (model.latent_prior="fitted")."""
-    if "generator" not in s.branches or s.config.model.get("latent_prior", "normal") != "fitted":
+    if "generator" not in s.branches or s.config.model.latent_prior != "fitted":
         return
     g = s.train_state["generator"]
     params = latent_prior.refit(s.graphdefs["generator"], g["params"], s.ds)
