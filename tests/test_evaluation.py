@@ -204,6 +204,33 @@ def test_spatial_partition_splits_each_joint_neighbourhood_into_root_closer_and_
     assert adjacency.sum() == 2 * len(skeleton.model_edges()) + skeleton.NUM_JOINTS
 
 
+def test_graph_conv_equals_the_dense_contraction_forward_and_backward():
+    from jaxstyle.evaluation import stgcn
+    jnp = jax.numpy
+    parts = graph.spatial_partition()
+    k, v, _ = parts.shape
+    table = graph.neighbours(parts)
+    rng = np.random.default_rng(0)
+    importance = jnp.asarray(rng.uniform(0.5, 2.0, parts.shape))  # the learnt edge weights
+    h = jnp.asarray(rng.normal(size=(2, 3, v * k, 4)))
+    probe = jnp.asarray(rng.normal(size=(2, 3, v, 4)))
+
+    def gathered(h, importance):
+        return stgcn.graph_conv(h, parts * importance, table)
+
+    def dense(h, importance):
+        return jnp.einsum("btvkc,kvw->btwc", h.reshape(2, 3, v, k, 4), parts * importance)
+
+    np.testing.assert_allclose(np.asarray(gathered(h, importance)), np.asarray(dense(h, importance)),
+                               rtol=1e-5, atol=1e-5)
+    grads = [jax.grad(lambda *a, f=f: jnp.sum(f(*a) * probe), (0, 1))(h, importance) for f in (gathered, dense)]
+    for got, want in zip(*grads):  # d/dh and d/dimportance (zero off the graph in both)
+        np.testing.assert_allclose(np.asarray(got), np.asarray(want), rtol=1e-5, atol=1e-5)
+    # every nonzero entry has a slot, and the padding slots hold none
+    assert int(np.sum(table.valid)) == int(np.count_nonzero(parts))
+    assert np.isclose(float(stgcn.adjacency_slots(jnp.asarray(parts), table).sum()), parts.sum(), rtol=1e-6)
+
+
 # -- evaluators and eval.py on a tiny run --------------------------------------------
 
 

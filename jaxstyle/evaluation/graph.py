@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from jaxstyle import skeleton
@@ -43,3 +45,29 @@ def spatial_partition(edges=None, n: int = skeleton.NUM_JOINTS, center: int = sk
             else:
                 parts[2, j, i] = normalized[j, i]
     return parts.astype(np.float32)
+
+
+@dataclasses.dataclass(frozen=True)
+class Neighbours:
+    """Where a partitioned adjacency [K, V, V] is nonzero, as static index tables (hashable: a jit constant).
+
+    Each output joint w has at most D entries (k, v, w) != 0; ``rows[j][w]`` is the input row
+    ``v * K + k`` of its j-th entry and ``valid[j][w]`` whether that slot holds one (the rest pad).
+    """
+
+    parts: int
+    rows: tuple[tuple[int, ...], ...]
+    valid: tuple[tuple[bool, ...], ...]
+
+
+def neighbours(parts: np.ndarray) -> Neighbours:
+    """The index tables of the nonzero entries of `parts` [K, V, V] (e.g. ``spatial_partition()``)."""
+    k_count, n, _ = parts.shape
+    entries = [[v * k_count + k for v in range(n) for k in range(k_count) if parts[k, v, w] != 0]
+               for w in range(n)]
+    depth = max(len(e) for e in entries)
+    rows = np.zeros((depth, n), int)
+    valid = np.zeros((depth, n), bool)
+    for w, e in enumerate(entries):
+        rows[:len(e), w], valid[:len(e), w] = e, True
+    return Neighbours(k_count, tuple(map(tuple, rows.tolist())), tuple(map(tuple, valid.tolist())))

@@ -6,16 +6,24 @@ channels, ten ST-GCN blocks with 64, 64, 64, 64, 128 (stride 2), 128, 128,
 spatial partitioning and learnable edge-importance weights, then global
 average pooling (the 256-d features) and a linear layer to the classes.
 ``width`` < 1 gives the smaller networks this project trains on a CPU.
+
+The graph convolution sums, for each joint, its few nonzero adjacency entries
+(at most 5 of the 63 (joint, subset) rows on this skeleton) as static gathers,
+forward and backward (``graph_conv``). It equals the dense contraction
+``einsum("btvkc,kvw->btwc")`` up to float rounding, and runs the network 1.5x as fast on a CPU, where
+XLA transposes the whole activation for the dense form (RESULTS.md, Benchmarks).
 """
 
 from __future__ import annotations
+
+import functools
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 from flax import nnx
 
-from jaxstyle.evaluation.graph import spatial_partition
+from jaxstyle.evaluation.graph import Neighbours, neighbours, spatial_partition
 
 BLOCKS = ((64, 1), (64, 1), (64, 1), (64, 1), (128, 2), (128, 1), (128, 1), (256, 2), (256, 1), (256, 1))
 
@@ -25,6 +33,49 @@ def _dropout(x: jax.Array, rate: float, key: jax.Array | None) -> jax.Array:
         return x
     keep = jax.random.bernoulli(key, 1.0 - rate, x.shape)
     return jnp.where(keep, x / (1.0 - rate), 0.0)
+
+
+def _gather_sum(h: jax.Array, cols: tuple, weights: jax.Array) -> jax.Array:
+    """sum_m weights[m, w] * h[:, :, cols[m][w]] for h [B, T, R, C], weights [M, W] -> [B, T, W, C]."""
+    out = None
+    for m, col in enumerate(cols):
+        term = jnp.take(h, np.asarray(col), axis=2) * weights[m][:, None]
+        out = term if out is None else out + term
+    return out
+
+
+def adjacency_slots(adjacency: jax.Array, table: Neighbours) -> jax.Array:
+    """The entries [D, V] of `adjacency` [K, V, V] at the table's slots, 0 in padding slots."""
+    rows = np.asarray(table.rows)
+    w = np.broadcast_to(np.arange(rows.shape[1]), rows.shape)
+    return jnp.where(np.asarray(table.valid), adjacency[rows % table.parts, rows // table.parts, w], 0.0)
+
+
+def _dense(h: jax.Array, adjacency: jax.Array) -> jax.Array:
+    b, t, r, c = h.shape
+    return jnp.einsum("btvkc,kvw->btwc", h.reshape(b, t, r // adjacency.shape[0], adjacency.shape[0], c), adjacency)
+
+
+@functools.partial(jax.custom_vjp, nondiff_argnums=(2,))
+def graph_conv(h: jax.Array, adjacency: jax.Array, table: Neighbours) -> jax.Array:
+    """sum_{v, k} adjacency[k, v, w] * h[b, t, v * K + k]: h [B, T, V*K, C], adjacency [K, V, V] -> [B, T, V, C].
+
+    Forward: the table's nonzero entries as static gathers. Backward: the dense contraction's
+    gradient (gathers in the backward pass ran slower here: XLA lays their result out transposed
+    for the next matrix product).
+    """
+    return _gather_sum(h, table.rows, adjacency_slots(adjacency, table))
+
+
+def _graph_conv_fwd(h, adjacency, table):
+    return graph_conv(h, adjacency, table), (h, adjacency)
+
+
+def _graph_conv_bwd(table, residuals, g):
+    return jax.vjp(_dense, *residuals)[1](g)
+
+
+graph_conv.defvjp(_graph_conv_fwd, _graph_conv_bwd)
 
 
 class STGCNBlock(nnx.Module):
@@ -47,10 +98,10 @@ class STGCNBlock(nnx.Module):
             self.res_bn = nnx.BatchNorm(c_out, momentum=0.9, rngs=rngs)
             self.identity = False
 
-    def __call__(self, x: jax.Array, adjacency: jax.Array, key: jax.Array | None) -> jax.Array:
+    def __call__(self, x: jax.Array, adjacency: jax.Array, table: Neighbours, key: jax.Array | None) -> jax.Array:
         b, t, v, _ = x.shape
-        h = self.gcn(x).reshape(b, t, v, self.parts, self.c_out)
-        h = jnp.einsum("btvkc,kvw->btwc", h, adjacency * self.importance[...])
+        h = self.gcn(x).reshape(b, t, v * self.parts, self.c_out)  # row v * K + k
+        h = graph_conv(h, adjacency * self.importance[...], table)
         h = jax.nn.relu(self.bn1(h))
         h = _dropout(self.bn2(self.tcn(h)), self.dropout, key)
         if self.res_conv is not None:
@@ -65,7 +116,9 @@ class STGCN(nnx.Module):
 
     def __init__(self, classes: int, joints: int = 21, width: float = 1.0, kernel: int = 9,
                  dropout: float = 0.5, *, rngs: nnx.Rngs):
-        self.adjacency = nnx.Variable(jnp.asarray(spatial_partition(n=joints)))
+        partition = spatial_partition(n=joints)
+        self.adjacency = nnx.Variable(jnp.asarray(partition))
+        self.table = neighbours(partition)
         self.data_bn = nnx.BatchNorm(joints * 3, momentum=0.9, rngs=rngs)
         channels = [max(4, int(round(c * width))) for c, _ in BLOCKS]
         blocks, c_in = [], 3
@@ -81,7 +134,7 @@ class STGCN(nnx.Module):
         h = self.data_bn(x.reshape(b, t, v * c)).reshape(b, t, v, c)
         keys = [None] * len(self.blocks) if key is None else list(jax.random.split(key, len(self.blocks)))
         for block, k in zip(self.blocks, keys):
-            h = block(h, self.adjacency[...], k)
+            h = block(h, self.adjacency[...], self.table, k)
         features = jnp.mean(h, axis=(1, 2))
         return features, self.head(features)
 
