@@ -522,6 +522,38 @@ def test_deduplicated_transfer_equals_stylizing_every_pair(tiny_run):
     np.testing.assert_allclose(fast, direct, **_SAME_WINDOWS)
 
 
+def test_style_codes_and_content_features_are_computed_once_per_window(tiny_run, monkeypatch):
+    from jaxstyle import batching
+    workdir, cache = tiny_run
+    run = inference.load_run(workdir)
+    ds = inference.load_dataset(run, str(cache))
+    ctx = protocol.Context(run, ds, {}, _tiny_eval_config())
+    given = []
+    over = batching.over_batches
+
+    def counted(call, *arrays, **kwargs):
+        given.append(len(arrays[0]))
+        return over(call, *arrays, **kwargs)
+
+    monkeypatch.setattr(batching, "over_batches", counted)
+    first, second = ds.val_indices[[3, 1, 3]], ds.val_indices[[1, 2, 0]]
+    for indices, computed in ((first, [2, 2]), (second, [2, 2]), (first, [])):
+        given.clear()
+        codes, cf = ctx.style_codes(indices), ctx.content_features(indices)
+        assert given == computed  # only the windows not computed before, once each
+        want_codes = over(run.style_code, ctx.motion(indices), ds.mask[indices], ds.style[indices])
+        np.testing.assert_allclose(codes, want_codes, **_SAME_WINDOWS)
+        np.testing.assert_allclose(cf, over(run.content_features, ctx.motion(indices), ds.mask[indices]),
+                                   **_SAME_WINDOWS)
+    # past the byte budget, results are computed and right but not kept
+    monkeypatch.setattr(protocol, "KEEP_BYTES", 0)
+    fresh = protocol.Context(run, ds, {}, _tiny_eval_config())
+    for _ in range(2):
+        given.clear()
+        np.testing.assert_allclose(fresh.style_codes(first), ctx.style_codes(first), **_SAME_WINDOWS)
+        assert given == [2] and not fresh.kept["style_code"]
+
+
 def test_transfer_strength_blends_each_contents_own_code_with_the_references(tiny_run):
     workdir, cache = tiny_run
     run = inference.load_run(workdir)

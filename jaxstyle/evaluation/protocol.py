@@ -40,13 +40,19 @@ from jaxstyle.evaluation import metrics
 from jaxstyle.evaluation.evaluators import Evaluator
 from jaxstyle.inference import Run, check_strength, strengthened
 
+# Bytes of per-window results an evaluation keeps (``Context.per_window``); past it, new results
+# are computed and used but not kept.
+KEEP_BYTES = 1 << 30
+
+
 @dataclasses.dataclass
 class Context:
     run: Run
     ds: MotionDataset
     evaluators: dict[str, Evaluator]
     cfg: Any
-    kept: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]] = dataclasses.field(default_factory=dict, repr=False)
+    kept: dict[str, dict[int, tuple[np.ndarray, ...]]] = dataclasses.field(default_factory=dict, repr=False)
+    kept_bytes: int = 0
 
     def motion(self, indices: np.ndarray) -> np.ndarray:
         return self.ds.normalize(self.ds.windows[indices])
@@ -54,27 +60,56 @@ class Context:
     def predict(self, name: str, motion: np.ndarray, lengths: np.ndarray, key: jax.Array):
         return self.evaluators[name].predict(motion, lengths, key)
 
-    def predict_windows(self, name: str, indices: np.ndarray, key: jax.Array) -> tuple[np.ndarray, np.ndarray]:
-        """`predict` on the dataset's own windows `indices`.
+    def per_window(self, name: str, indices: np.ndarray,
+                   compute: Callable[[np.ndarray], tuple[np.ndarray, ...]]) -> tuple[np.ndarray, ...]:
+        """compute(windows) for the dataset's windows `indices` (repeats allowed), rows in their order.
 
-        A deterministic evaluator (the ST-GCNs) gives a window the same result in every
-        replication, and its rows do not depend on the batch they run in; so each window is
-        computed once per evaluation and kept. The GRU draws per call and is always called.
+        For a call whose result for a window is the same in every replication and does not
+        depend on the other rows of its batch (the ST-GCNs, the stylizer's content features and
+        style codes: checked bit for bit): each window is computed once per evaluation and kept,
+        and `compute` gets only the distinct windows not yet kept. It returns a tuple of arrays
+        with one row per window it was given.
         """
+        kept = self.kept.setdefault(name, {})
+        missing = np.asarray(sorted(set(np.unique(indices).tolist()) - kept.keys()), np.int64)
+        fresh: dict[int, tuple[np.ndarray, ...]] = {}
+        if len(missing):
+            out = compute(missing)
+            fresh = {w: tuple(o[i] for o in out) for i, w in enumerate(missing.tolist())}
+            size = sum(o.nbytes for o in out)
+            if self.kept_bytes + size <= KEEP_BYTES:
+                kept.update(fresh)
+                self.kept_bytes += size
+        rows = [kept[w] if w in kept else fresh[w] for w in np.asarray(indices).tolist()]
+        return tuple(np.stack(column) for column in zip(*rows))
+
+    def predict_windows(self, name: str, indices: np.ndarray, key: jax.Array) -> tuple[np.ndarray, np.ndarray]:
+        """`predict` on the dataset's own windows `indices`: kept per window (``per_window``) for the
+        deterministic ST-GCNs; the GRU draws per call and is always called."""
         evaluator = self.evaluators[name]
         if not evaluator.deterministic:
             return evaluator.predict(self.motion(indices), self.ds.lengths[indices], key)
-        missing = np.unique(indices if name not in self.kept else indices[~self.kept[name][0][indices]])
-        if len(missing):  # in BATCH-row batches, the shape the replications' other calls compile anyway
-            f, logits = evaluator.predict(self.motion(missing), self.ds.lengths[missing], key, batching.BATCH)
-            if name not in self.kept:
-                n = self.ds.num_windows
-                self.kept[name] = (np.zeros(n, bool), np.zeros((n, f.shape[1]), f.dtype),
-                                   np.zeros((n, logits.shape[1]), logits.dtype))
-            have, features, all_logits = self.kept[name]
-            have[missing], features[missing], all_logits[missing] = True, f, logits
-        _, features, all_logits = self.kept[name]
-        return features[indices], all_logits[indices]
+        # in BATCH-row batches, the shape the replications' other calls compile anyway
+        return self.per_window(name, indices, lambda w: evaluator.predict(self.motion(w), self.ds.lengths[w], key,
+                                                                          batching.BATCH))
+
+    def style_codes(self, indices: np.ndarray) -> np.ndarray:
+        """The stylizer's style codes of the dataset's windows `indices`, kept per window."""
+        ds, size = self.ds, _batch_of(indices)
+        return self.per_window("style_code", indices, lambda w: (batching.over_batches(
+            self.run.style_code, self.motion(w), ds.mask[w], ds.style[w], size=size),))[0]
+
+    def content_features(self, indices: np.ndarray) -> np.ndarray:
+        """The stylizer's content features of the dataset's windows `indices`, kept per window."""
+        size = _batch_of(indices)
+        return self.per_window("content_features", indices, lambda w: (batching.over_batches(
+            self.run.content_features, self.motion(w), self.ds.mask[w], size=size),))[0]
+
+
+def _batch_of(indices: np.ndarray) -> int:
+    """The batch the distinct windows `indices` would run in all together: the windows not kept yet
+    run in it too, so that a replication compiles no shape that computing them all would not."""
+    return batching.bucket_size(len(np.unique(indices)))
 
 
 def _by_label(labels: np.ndarray, indices: np.ndarray) -> dict[int, np.ndarray]:
@@ -84,23 +119,22 @@ def _by_label(labels: np.ndarray, indices: np.ndarray) -> dict[int, np.ndarray]:
 def _stylize(ctx: Context, content_idx: np.ndarray, ref_idx: np.ndarray, named: bool = False) -> np.ndarray:
     """Stylized windows of (content window, reference window) pairs.
 
-    Each distinct content window goes through the content extractor once and
-    each distinct reference through the style extractor once (every content
-    meets every style, so a replication repeats both many times); only the
-    injector runs per pair. `named`: the run's learned code of each reference's
+    Each distinct content window goes through the content extractor and each
+    distinct reference through the style extractor once per evaluation (kept by
+    ``Context.per_window``; every content meets every style, and the
+    replications draw the same windows again); only the injector runs per pair. `named`: the run's learned code of each reference's
     style label instead of the reference's own code (``Run.codes_per_style``).
     """
     run, ds = ctx.run, ctx.ds
     contents, c_of = np.unique(content_idx, return_inverse=True)
     refs, r_of = np.unique(ref_idx, return_inverse=True)
     over = batching.over_batches
-    code = (run.label_codes(ds.style[refs]) if named
-            else over(run.style_code, ctx.motion(refs), ds.mask[refs], ds.style[refs]))
-    cf = over(run.content_features, ctx.motion(contents), ds.mask[contents])
+    code = run.label_codes(ds.style[refs]) if named else ctx.style_codes(refs)
+    cf = ctx.content_features(contents)
     a = strength(ctx.cfg)
     if a == 1.0:
         return over(lambda c, r, m: run.inject_features(cf[c], code[r], m), c_of, r_of, ds.mask[content_idx])
-    own = over(run.style_code, ctx.motion(contents), ds.mask[contents], ds.style[contents])
+    own = ctx.style_codes(contents)
     return over(lambda c, r, m: run.inject_features(cf[c], strengthened(own[c], code[r], a), m),
                 c_of, r_of, ds.mask[content_idx])
 
@@ -133,8 +167,7 @@ def generated_motions(ctx: Context, gt1: np.ndarray, rng: np.random.Generator,
         return generated, None
     by_style = _by_label(ds.style, ds.train_indices)
     refs = np.asarray([rng.choice(by_style[int(s)]) for s in styles])
-    code = batching.over_batches(run.style_code, ctx.motion(refs), ds.mask[refs], ds.style[refs])
-    return generated, batching.over_batches(run.inject, generated, code, mask)
+    return generated, batching.over_batches(run.inject, generated, ctx.style_codes(refs), mask)
 
 
 def generation_replication(ctx: Context, r: int) -> dict[str, dict[str, float]]:
