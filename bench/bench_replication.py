@@ -1,7 +1,8 @@
 """How long one replication of the evaluation protocol takes, by stage, with the batch sizes it uses and with
-every call padded to the full batch (``batching.BATCH`` rows, the protocol's sizes before bucketing).
+every call padded to the full batch (``batching.BATCH`` rows, the protocol's sizes before bucketing), or
+(``--against no-keeping``) with nothing kept between replications (``protocol.Context.per_window``).
 
-    python bench/bench_replication.py --ckpt runs/disentangle [--replications 3]
+    python bench/bench_replication.py --ckpt runs/disentangle [--replications 3] [--against no-keeping]
 
 Needs the run's evaluators in the cache (``python eval.py --ckpt DIR`` trains and keeps them). The two
 settings take turns, replication by replication, in one process; the first replication of each is the
@@ -13,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import collections
+import contextlib
 import os
 import time
 
@@ -29,6 +31,24 @@ _BUCKETED = batching.over_batches
 
 def _full_batches(call, *arrays, size=None, key=None):
     return _BUCKETED(call, *arrays, size=size or batching.BATCH, key=key)
+
+
+class _NoKeeping:
+    """The protocol with nothing kept between replications: every window computed where it is used."""
+
+    def __enter__(self):
+        self.saved, protocol.KEEP_BYTES = protocol.KEEP_BYTES, -1
+
+    def __exit__(self, *exc):
+        protocol.KEEP_BYTES = self.saved
+
+
+class _FullBatches:
+    def __enter__(self):
+        batching.over_batches = _full_batches
+
+    def __exit__(self, *exc):
+        batching.over_batches = _BUCKETED
 
 
 def _context(ckpt: str) -> protocol.Context:
@@ -62,20 +82,21 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--ckpt", required=True)
     parser.add_argument("--replications", type=int, default=3)
+    parser.add_argument("--against", choices=("full-batches", "no-keeping"), default="full-batches")
     args = parser.parse_args()
-    ctx = _context(args.ckpt)
+    # Each setting keeps its own windows (its own context); the jitted calls are shared.
+    settings = {"as is": (_context(args.ckpt), contextlib.nullcontext),
+                args.against: (_context(args.ckpt), _FullBatches if args.against == "full-batches" else _NoKeeping)}
     times: dict[str, list[dict[str, float]]] = collections.defaultdict(list)
     same = True
     for r in range(args.replications):
         preds = {}
-        for name, over in (("bucketed", _BUCKETED), ("full batches", _full_batches)):
-            batching.over_batches = over
-            try:
+        for name, (ctx, setting) in settings.items():
+            with setting():
                 seconds, preds[name] = _replication(ctx, r)
-            finally:
-                batching.over_batches = _BUCKETED
             times[name].append(seconds)
-        same &= bool(np.array_equal(preds["bucketed"], preds["full batches"]))
+        same &= bool(np.array_equal(*preds.values()))
+    ctx = settings["as is"][0]
     print(f"{args.ckpt}: {len(ctx.ds.val_indices)} validation windows, "
           f"{protocol.generation_sample_count(ctx.ds, ctx.cfg)} generated per replication; "
           f"load {os.getloadavg()[0]:.1f}; {jax.devices()[0].device_kind}")
@@ -86,7 +107,7 @@ def main() -> None:
         totals[name] = sum(mean.values())
         print(f"  {name:13s} first (compiles) {sum(first.values()):6.1f} s; then "
               + ", ".join(f"{k} {v:.1f} s" for k, v in mean.items()) + f", total {totals[name]:.1f} s")
-    print(f"  bucketed is {totals['full batches'] / totals['bucketed']:.2f}x as fast; "
+    print(f"  as is, {totals[args.against] / totals['as is']:.2f}x as fast as {args.against}; "
           f"transfer predictions identical: {same}")
 
 
