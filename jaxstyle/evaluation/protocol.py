@@ -122,8 +122,9 @@ def _stylize(ctx: Context, content_idx: np.ndarray, ref_idx: np.ndarray, named: 
     Each distinct content window goes through the content extractor and each
     distinct reference through the style extractor once per evaluation (kept by
     ``Context.per_window``; every content meets every style, and the
-    replications draw the same windows again); only the injector runs per pair. `named`: the run's learned code of each reference's
-    style label instead of the reference's own code (``Run.codes_per_style``).
+    replications draw the same windows again); only the injector runs per pair.
+    `named`: the run's learned code of each reference's style label instead of
+    the reference's own code (``Run.codes_per_style``).
     """
     run, ds = ctx.run, ctx.ds
     contents, c_of = np.unique(content_idx, return_inverse=True)

@@ -7,11 +7,12 @@ spatial partitioning and learnable edge-importance weights, then global
 average pooling (the 256-d features) and a linear layer to the classes.
 ``width`` < 1 gives the smaller networks this project trains on a CPU.
 
-The graph convolution sums, for each joint, its few nonzero adjacency entries
-(at most 5 of the 63 (joint, subset) rows on this skeleton) as static gathers,
-forward and backward (``graph_conv``). It equals the dense contraction
-``einsum("btvkc,kvw->btwc")`` up to float rounding, and runs the network 1.5x as fast on a CPU, where
-XLA transposes the whole activation for the dense form (RESULTS.md, Benchmarks).
+In the forward pass, the graph convolution sums, for each joint, its few nonzero
+adjacency entries (at most 5 of the 63 (joint, subset) rows on this skeleton) as
+static gathers (``graph_conv``); its backward pass is the dense contraction's.
+It equals ``einsum("btvkc,kvw->btwc")`` up to float rounding, and runs the
+network's forward pass 1.4-1.6x as fast on a CPU, where XLA transposes the
+whole activation for the dense form (RESULTS.md, Benchmarks).
 """
 
 from __future__ import annotations
