@@ -30,7 +30,8 @@ _BUCKETED = batching.over_batches
 
 
 def _full_batches(call, *arrays, size=None, key=None):
-    return _BUCKETED(call, *arrays, size=size or batching.BATCH, key=key)
+    del size  # every call in full batches, whatever size the protocol asks for
+    return _BUCKETED(call, *arrays, size=batching.BATCH, key=key)
 
 
 class _NoKeeping:
