@@ -84,8 +84,7 @@ def measure(ckpt: str, replications: int, prior: str) -> dict[str, np.ndarray]:
         other = np.asarray([rng.choice(pool[ds.style[pool] != s]) if np.any(ds.style[pool] != s) else rng.choice(pool)
                             for pool, s in ((by_action[int(a)], ds.style[i]) for a, i in zip(ds.action[gt1], gt1))])
         refs = np.asarray([rng.choice(by_style[int(ds.style[i])]) for i in gt1])
-        code = batching.over_batches(run.style_code, ctx.motion(refs), ds.mask[refs], ds.style[refs])
-        restyled = batching.over_batches(run.inject, ctx.motion(other), code, ds.mask[gt1])
+        restyled = batching.over_batches(run.inject, ctx.motion(other), ctx.style_codes(refs), ds.mask[gt1])
         for name, motion in (("real windows", ctx.motion(gt1)), ("generated", generated),
                              ("generated, stylized", stylized), ("real of another style, stylized", restyled)):
             rows[name].append(_scores(ctx, motion, gt1, f1, key))

@@ -95,21 +95,19 @@ class Context:
 
     def style_codes(self, indices: np.ndarray) -> np.ndarray:
         """The stylizer's style codes of the dataset's windows `indices`, kept per window."""
-        ds, size = self.ds, _batch_of(indices)
-        return self.per_window("style_code", indices, lambda w: (batching.over_batches(
-            self.run.style_code, self.motion(w), ds.mask[w], ds.style[w], size=size),))[0]
+        return self._stylizer_rows("style_code", self.run.style_code, indices, self.ds.mask, self.ds.style)
 
     def content_features(self, indices: np.ndarray) -> np.ndarray:
         """The stylizer's content features of the dataset's windows `indices`, kept per window."""
-        size = _batch_of(indices)
-        return self.per_window("content_features", indices, lambda w: (batching.over_batches(
-            self.run.content_features, self.motion(w), self.ds.mask[w], size=size),))[0]
+        return self._stylizer_rows("content_features", self.run.content_features, indices, self.ds.mask)
 
-
-def _batch_of(indices: np.ndarray) -> int:
-    """The batch the distinct windows `indices` would run in all together: the windows not kept yet
-    run in it too, so that a replication compiles no shape that computing them all would not."""
-    return batching.bucket_size(len(np.unique(indices)))
+    def _stylizer_rows(self, name: str, call: Callable[..., np.ndarray], indices: np.ndarray,
+                       *per_window: np.ndarray) -> np.ndarray:
+        """call(motion, *per-window arrays) on the windows `indices`, kept per window. The windows not
+        kept yet run in the batch all of `indices` would, so that no new shape compiles."""
+        size = batching.bucket_size(len(np.unique(indices)))
+        return self.per_window(name, indices, lambda w: (batching.over_batches(
+            call, self.motion(w), *(a[w] for a in per_window), size=size),))[0]
 
 
 def _by_label(labels: np.ndarray, indices: np.ndarray) -> dict[int, np.ndarray]:
