@@ -13,7 +13,8 @@ os.environ.setdefault("JAX_PLATFORMS", "cpu")
 os.environ.setdefault("JAXSTYLE_XLA_CACHE", "off")  # tests leave the user's compilation cache alone
 if "JAX_COMPILATION_CACHE_DIR" not in os.environ:
     # ... and share one of their own, deleted at the end: the same programs built again by other tests,
-    # and the train.py / eval.py subprocesses, are read back instead of compiled again
+    # the train.py / eval.py subprocesses and the other pytest-xdist worker (which inherits this
+    # variable from the process that set it) are read back instead of compiled again
     _XLA_CACHE = tempfile.mkdtemp(prefix="jaxstyle-tests-xla-")
     os.environ["JAX_COMPILATION_CACHE_DIR"] = _XLA_CACHE
     # every program, however quick to compile (JAX's default keeps only those over a second: at level 0
