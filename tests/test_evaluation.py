@@ -554,6 +554,36 @@ def test_style_codes_and_content_features_are_computed_once_per_window(tiny_run,
         assert given == [2] and not fresh.kept["style_code"]
 
 
+def test_each_transfer_pair_is_stylized_and_scored_once_per_evaluation(evaluated, tiny_run, monkeypatch):
+    workdir, cache = tiny_run
+    _, folder = evaluated
+    run = inference.load_run(workdir)
+    ds = inference.load_dataset(run, str(cache))
+    cfg = _tiny_eval_config()
+    ctx = protocol.Context(run, ds, evaluators.get_evaluators(ds, cfg, folder, False), cfg)
+    stylize, stylized = protocol._stylize, []
+
+    def counted(ctx, content, ref, named=False, size=None):
+        stylized.append(len(content))
+        return stylize(ctx, content, ref, named, size)
+
+    monkeypatch.setattr(protocol, "_stylize", counted)
+    key = jax.random.key(0)
+    first = protocol.transfer_pairs(ds, np.random.default_rng(3), 16)[:2]
+    second = protocol.transfer_pairs(ds, np.random.default_rng(4), 16)[:2]
+    pairs = [set(zip(*p)) for p in (first, second)]
+    for (content, ref), new in ((first, len(pairs[0])), (second, len(pairs[1] - pairs[0])), (first, None)):
+        stylized.clear()
+        f_act, lg_act, lg_sty = protocol._pair_predictions(ctx, content, ref, key, False)
+        assert stylized == ([new] if new else [])  # only the pairs not drawn before, once each
+        out = stylize(ctx, content, ref)  # every pair stylized and scored where it is used
+        want_f, want_act = ctx.predict("stgcn_action", out, ds.lengths[content], key)
+        _, want_sty = ctx.predict("stgcn_style", out, ds.lengths[content], key)
+        for got, want in ((f_act, want_f), (lg_act, want_act), (lg_sty, want_sty)):
+            assert got.shape == want.shape
+            np.testing.assert_allclose(got, want, **_SAME_WINDOWS)
+
+
 def test_transfer_strength_blends_each_contents_own_code_with_the_references(tiny_run):
     workdir, cache = tiny_run
     run = inference.load_run(workdir)

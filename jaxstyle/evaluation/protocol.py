@@ -57,8 +57,9 @@ class Context:
     def motion(self, indices: np.ndarray) -> np.ndarray:
         return self.ds.normalize(self.ds.windows[indices])
 
-    def predict(self, name: str, motion: np.ndarray, lengths: np.ndarray, key: jax.Array):
-        return self.evaluators[name].predict(motion, lengths, key)
+    def predict(self, name: str, motion: np.ndarray, lengths: np.ndarray, key: jax.Array,
+                batch: int | None = None):
+        return self.evaluators[name].predict(motion, lengths, key, batch)
 
     def per_window(self, name: str, indices: np.ndarray,
                    compute: Callable[[np.ndarray], tuple[np.ndarray, ...]]) -> tuple[np.ndarray, ...]:
@@ -66,7 +67,8 @@ class Context:
 
         For a call whose result for a window is the same in every replication and does not
         depend on the other rows of its batch (the ST-GCNs, the stylizer's content features and
-        style codes: checked bit for bit): each window is computed once per evaluation and kept,
+        style codes: checked bit for bit; also a transfer pair's scores, ``_pair_predictions``,
+        whose `indices` are pair numbers): each window is computed once per evaluation and kept,
         and `compute` gets only the distinct windows not yet kept. It returns a tuple of arrays
         with one row per window it was given.
         """
@@ -114,7 +116,8 @@ def _by_label(labels: np.ndarray, indices: np.ndarray) -> dict[int, np.ndarray]:
     return {int(c): indices[labels[indices] == c] for c in np.unique(labels[indices])}
 
 
-def _stylize(ctx: Context, content_idx: np.ndarray, ref_idx: np.ndarray, named: bool = False) -> np.ndarray:
+def _stylize(ctx: Context, content_idx: np.ndarray, ref_idx: np.ndarray, named: bool = False,
+             size: int | None = None) -> np.ndarray:
     """Stylized windows of (content window, reference window) pairs.
 
     Each distinct content window goes through the content extractor and each
@@ -122,7 +125,8 @@ def _stylize(ctx: Context, content_idx: np.ndarray, ref_idx: np.ndarray, named: 
     ``Context.per_window``; every content meets every style, and the
     replications draw the same windows again); only the injector runs per pair.
     `named`: the run's learned code of each reference's style label instead of
-    the reference's own code (``Run.codes_per_style``).
+    the reference's own code (``Run.codes_per_style``). `size`: the injector's batch
+    (``batching.over_batches``).
     """
     run, ds = ctx.run, ctx.ds
     contents, c_of = np.unique(content_idx, return_inverse=True)
@@ -132,10 +136,11 @@ def _stylize(ctx: Context, content_idx: np.ndarray, ref_idx: np.ndarray, named: 
     cf = ctx.content_features(contents)
     a = strength(ctx.cfg)
     if a == 1.0:
-        return over(lambda c, r, m: run.inject_features(cf[c], code[r], m), c_of, r_of, ds.mask[content_idx])
+        return over(lambda c, r, m: run.inject_features(cf[c], code[r], m), c_of, r_of, ds.mask[content_idx],
+                    size=size)
     own = ctx.style_codes(contents)
     return over(lambda c, r, m: run.inject_features(cf[c], strengthened(own[c], code[r], a), m),
-                c_of, r_of, ds.mask[content_idx])
+                c_of, r_of, ds.mask[content_idx], size=size)
 
 
 def strength(cfg) -> float:
@@ -237,11 +242,10 @@ def transfer_replication(ctx: Context, r: int) -> tuple[dict[str, dict[str, floa
     f_real, lg_real_act = ctx.predict_windows("stgcn_action", unique, key)
     _, lg_real_sty = ctx.predict_windows("stgcn_style", unique, key)
     same = np.searchsorted(unique, content)  # doing nothing: each content as it is
-    model, lg_act, lg_sty = _transfer_scores(ctx, _stylize(ctx, content, ref), content, target, key, f_real)
+    model, lg_act, lg_sty = _transfer_scores(ctx, content, ref, target, key, f_real)
     rows = {"model": model}
     if has_named_row(ctx.run):  # ours: the style named, not read from the reference
-        rows["named"], _, _ = _transfer_scores(ctx, _stylize(ctx, content, ref, named=True), content, target,
-                                               key, f_real)
+        rows["named"], _, _ = _transfer_scores(ctx, content, ref, target, key, f_real, named=True)
     real = {"cra": metrics.accuracy(lg_real_act, ds.action[unique]),
             "sra": metrics.accuracy(lg_real_sty, ds.style[unique]),
             "fmd": metrics.frechet_or_unavailable(f_real, f_real)}
@@ -253,16 +257,38 @@ def transfer_replication(ctx: Context, r: int) -> tuple[dict[str, dict[str, floa
     return {**rows, "real": real, "no_transfer": identity}, preds
 
 
-def _transfer_scores(ctx: Context, out: np.ndarray, content: np.ndarray, target: np.ndarray, key: jax.Array,
-                     f_real: np.ndarray) -> tuple[dict[str, float], np.ndarray, np.ndarray]:
-    """CRA, SRA and FMD of stylized windows `out` of `content` windows meant to be in styles `target`,
+def _transfer_scores(ctx: Context, content: np.ndarray, ref: np.ndarray, target: np.ndarray, key: jax.Array,
+                     f_real: np.ndarray, named: bool = False) -> tuple[dict[str, float], np.ndarray, np.ndarray]:
+    """CRA, SRA and FMD of the (content, reference) pairs' results, meant to be in styles `target`,
     and the action and style evaluators' logits."""
-    lengths = ctx.ds.lengths[content]
-    f_out, lg_act = ctx.predict("stgcn_action", out, lengths, key)
-    _, lg_sty = ctx.predict("stgcn_style", out, lengths, key)
+    f_out, lg_act, lg_sty = _pair_predictions(ctx, content, ref, key, named)
     scores = {"cra": metrics.accuracy(lg_act, ctx.ds.action[content]), "sra": metrics.accuracy(lg_sty, target),
               "fmd": metrics.frechet_or_unavailable(f_real, f_out)}
     return scores, lg_act, lg_sty
+
+
+def _pair_predictions(ctx: Context, content: np.ndarray, ref: np.ndarray, key: jax.Array,
+                      named: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The action ST-GCN's features and logits and the style ST-GCN's logits of each pair's result.
+
+    A pair's result is the same in every replication and the ST-GCNs are deterministic, so each
+    distinct (content, reference) pair is stylized and scored once per evaluation and kept
+    (``Context.per_window``, keyed by content * windows + reference): where the validation split
+    is small (Xia: 50 windows), the replications draw the same pairs again and again. Both
+    networks run in ``batching.BATCH``-row batches whatever the number of new pairs, so that a
+    pair's figures do not depend on which replication first drew it.
+    """
+    n = len(ctx.ds.windows)
+
+    def compute(pairs: np.ndarray) -> tuple[np.ndarray, ...]:
+        c, r = np.divmod(pairs, n)
+        out = _stylize(ctx, c, r, named, size=batching.BATCH)
+        lengths = ctx.ds.lengths[c]
+        f_act, lg_act = ctx.predict("stgcn_action", out, lengths, key, batching.BATCH)
+        _, lg_sty = ctx.predict("stgcn_style", out, lengths, key, batching.BATCH)
+        return f_act, lg_act, lg_sty
+
+    return ctx.per_window("pairs_named" if named else "pairs", content.astype(np.int64) * n + ref, compute)
 
 
 def ground_truth_replication(ctx: Context, r: int) -> dict[str, float] | None:
