@@ -572,6 +572,7 @@ def test_each_transfer_pair_is_stylized_and_scored_once_per_evaluation(evaluated
     first = protocol.transfer_pairs(ds, np.random.default_rng(3), 16)[:2]
     second = protocol.transfer_pairs(ds, np.random.default_rng(4), 16)[:2]
     pairs = [set(zip(*p)) for p in (first, second)]
+    assert pairs[1] - pairs[0] and pairs[1] & pairs[0]  # the second draw has new pairs and old ones
     for (content, ref), new in ((first, len(pairs[0])), (second, len(pairs[1] - pairs[0])), (first, None)):
         stylized.clear()
         f_act, lg_act, lg_sty = protocol._pair_predictions(ctx, content, ref, key, False)
