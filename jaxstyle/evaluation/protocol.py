@@ -88,12 +88,11 @@ class Context:
     def predict_windows(self, name: str, indices: np.ndarray, key: jax.Array) -> tuple[np.ndarray, np.ndarray]:
         """`predict` on the dataset's own windows `indices`: kept per window (``per_window``) for the
         deterministic ST-GCNs; the GRU draws per call and is always called."""
-        evaluator = self.evaluators[name]
-        if not evaluator.deterministic:
-            return evaluator.predict(self.motion(indices), self.ds.lengths[indices], key)
+        if not self.evaluators[name].deterministic:
+            return self.predict(name, self.motion(indices), self.ds.lengths[indices], key)
         # in BATCH-row batches, the shape the replications' other calls compile anyway
-        return self.per_window(name, indices, lambda w: evaluator.predict(self.motion(w), self.ds.lengths[w], key,
-                                                                          batching.BATCH))
+        return self.per_window(name, indices, lambda w: self.predict(name, self.motion(w), self.ds.lengths[w], key,
+                                                                     batching.BATCH))
 
     def style_codes(self, indices: np.ndarray) -> np.ndarray:
         """The stylizer's style codes of the dataset's windows `indices`, kept per window."""
