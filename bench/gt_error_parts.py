@@ -1,6 +1,7 @@
 """Synthetic runs: the ground-truth transfer error split into the root's position and the root-relative pose.
 
     python bench/gt_error_parts.py --ckpt runs/disentangle-synthetic [--ckpt runs/ablation-full] [--train]
+    python bench/gt_error_parts.py --ckpt runs/bound-6000 --step 1000 --step 3000 --step 6000   # a learning curve
 
 For 300 validation windows (or training windows with --train; seed 0), each
 restyled with a reference of another content in a random other style, the
@@ -79,9 +80,11 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--ckpt", action="append", required=True)
     parser.add_argument("--train", action="store_true", help="use training windows instead of validation")
+    parser.add_argument("--step", action="append", type=int,
+                        help="checkpoint step to measure (repeatable; default: each run's latest)")
     args = parser.parse_args()
-    for ckpt in args.ckpt:
-        run = inference.load_run(ckpt)
+    for ckpt, step in ((c, s) for c in args.ckpt for s in (args.step or [None])):
+        run = inference.load_run(ckpt, step)
         ds = inference.load_dataset(run)
         if ds.spec.dataset != "synthetic":
             sys.exit(f"{ckpt}: ground truth exists only for synthetic runs")
@@ -92,7 +95,7 @@ def main():
         mask = ds.mask[content] & ds.mask[gt]
         truth = ds.windows[gt]
         windows = ds.windows[content]
-        print(f"{ckpt}: transfer {error_parts(out, truth, mask)}; "
+        print(f"{ckpt} (step {run.step}): transfer {error_parts(out, truth, mask)}; "
               f"content unchanged {error_parts(windows, truth, mask)}")
         travel_by_action(ds, content, windows, truth, out, ds.mask[content].sum(1), ds.mask[gt].sum(1))
         print(f"  foot skate (% height/s): content {skate(ds, windows, windows, content):.2f}, "

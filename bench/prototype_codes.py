@@ -1,6 +1,7 @@
 """Where a prototype-code run loses transfer SRA: the injector, or the classifier that picks the code.
 
     python bench/prototype_codes.py --ckpt runs/disentangle [--ckpt runs/xia-proto-seed1 ...]
+    python bench/prototype_codes.py --ckpt bundled --evaluators DIR   # the shipped model, given evaluators
 
 For runs trained with model.style_pool "prototype" (the bundled restyling
 model's code): the style code of a reference is the style table mixed by a
@@ -45,10 +46,13 @@ def _classifier_predictions(run, ds, windows: np.ndarray) -> np.ndarray:
     return np.asarray(model.style_logits(model.style_features(x, m), m)).argmax(-1)
 
 
-def measure(ckpt: str, cfg, replication: int) -> dict:
-    run = inference.load_run(ckpt)
+BUNDLED = "bundled"  # --ckpt bundled: the model that ships in jaxstyle/pretrained
+
+
+def measure(ckpt: str, cfg, replication: int, evaluators_dir: str | None = None) -> dict:
+    run = inference.load_pretrained() if ckpt == BUNDLED else inference.load_run(ckpt)
     ds = inference.load_dataset(run, None, None)
-    folder = runner.evaluators_directory(run, ds, cfg)
+    folder = runner.evaluators_directory(run, ds, cfg, evaluators_dir=evaluators_dir)
     ctx = protocol.Context(run, ds, evaluators.get_evaluators(ds, cfg, folder, False), cfg)
     res, _ = protocol.transfer_replication(ctx, replication)
     row = {"mixture": (res["model"]["cra"], res["model"]["sra"])}
@@ -71,14 +75,17 @@ def measure(ckpt: str, cfg, replication: int) -> dict:
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--ckpt", action="append", required=True)
+    parser.add_argument("--ckpt", action="append", required=True,
+                        help="run directory, or 'bundled' for the shipped model (repeatable)")
     parser.add_argument("--replication", type=int, default=0)
+    parser.add_argument("--evaluators", default=None,
+                        help="folder of trained evaluators (default: the run's split's folder in the cache)")
     args = parser.parse_args()
     cfg = eval_config.eval_config()
     print("run | classifier right: val windows, pairs' references | CRA / SRA %: classifier's code, "
           "reference's label row")
     for ckpt in args.ckpt:
-        row = measure(ckpt, cfg, args.replication)
+        row = measure(ckpt, cfg, args.replication, args.evaluators)
         cra, sra = row["mixture"]
         text = f"{ckpt} | "
         if "label_row" in row:

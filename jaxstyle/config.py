@@ -82,6 +82,7 @@ def base_config() -> ml_collections.ConfigDict:
     c.loss.action_confusion = 0.0  # not in the paper: the same classifier; the style extractor pushed towards its uniform answer
     c.loss.style_class = 0.0     # not in the paper: style classifier of model.style_pool="prototype" (cross-entropy)
     c.loss.teacher_code = 0.0    # not in the paper: share of the reference's label code in training's prototype code
+    c.loss.restyled_class = 0.0  # not in the paper: the prototype classifier also learns the reference's style from the restyled window
     c.loss.root_path = 0.0       # not in the paper: weight of the root's summed-up path error (data.representation="velocity")
     c.loss.velocity = 1.0        # weight of the velocity term inside both reconstruction losses
     c.loss.gen_recon = 1.0       # generator reconstruction

@@ -415,7 +415,34 @@ def test_teacher_code_trains_with_the_labels_table_row_and_leaves_the_classifier
     assert float(jnp.abs(grads["style_table"][...]).max()) > 0
 
 
-@pytest.mark.parametrize("term", ["style_class", "teacher_code"])
+def test_restyled_class_teaches_the_classifier_the_references_style_on_the_restyled_window():
+    cfg = ModelConfig(frames=8, dim=16, depth=1, heads=2, latent_dim=8, num_styles=3, style_pool="prototype")
+    graphdef, params = state.create("stylizer", cfg, 0)
+    from flax import nnx
+    model = nnx.merge(graphdef, params)
+    batch = _batch()
+    batch = {**batch, "style": jnp.asarray([0, 0, 2, 2, 1, 1, 0, 0], jnp.int32)}
+    x, m = batch["motion"], batch["mask"]
+    loss_cfg = LossConfig(recon=0.0, style_con=0.0, content_con=0.0, restyled_class=0.5)
+    total, terms = stylizer_loss(graphdef, params, batch, jax.random.key(0), loss_cfg)
+    partner = np.asarray(cross_partner(8))
+    code = model.style_code(model.style_features(x, m), m)
+    restyled = model.inject(model.content_features(x, m), code[partner], m)
+    log_p = np.asarray(jax.nn.log_softmax(model.style_logits(model.style_features(restyled, m), m)))
+    # labelled with the reference's style (the cross partner's), not the content's own
+    expected = -np.mean(log_p[np.arange(8), np.asarray(batch["style"])[partner]])
+    assert not np.allclose(expected, -np.mean(log_p[np.arange(8), np.asarray(batch["style"])]))
+    np.testing.assert_allclose(float(terms["restyled_class"]), expected, rtol=1e-5)
+    np.testing.assert_allclose(float(total), 0.5 * expected, rtol=1e-5)
+    # the restyled window is data here: the reader learns, the injector and content extractor do not
+    grads = jax.grad(lambda p: stylizer_loss(graphdef, p, batch, jax.random.key(0), loss_cfg)[0])(params)
+    assert float(jnp.abs(grads["style_classifier"]["kernel"][...]).max()) > 0
+    assert max(float(jnp.abs(g).max()) for g in jax.tree.leaves(grads["style_extractor"])) > 0
+    for part in ("style_injector", "content_extractor", "style_table"):
+        assert max(float(jnp.abs(g).max()) for g in jax.tree.leaves(grads[part])) == 0.0, part
+
+
+@pytest.mark.parametrize("term", ["style_class", "teacher_code", "restyled_class"])
 def test_prototype_terms_need_the_prototype_code(tiny_cache, term):
     config = tiny_config(tiny_cache, **{f"loss.{term}": 1.0})
     with pytest.raises(ValueError, match=f"loss.{term} acts on the style code of model.style_pool='prototype'"):

@@ -80,11 +80,11 @@ class ModelConfig:
         fields = {f.name for f in dataclasses.fields(cls)} - {"action_adversary"}
         values = {k: config.model[k] for k in config.model.keys() if k in fields}
         adversary = any(float(config.loss.get(t, 0.0)) > 0 for t in ("action_adversary", "action_confusion"))
-        for term in ("style_class", "teacher_code"):
+        for term in ("style_class", "teacher_code", "restyled_class"):
             if float(config.loss.get(term, 0.0)) > 0 and values.get("style_pool") != "prototype":
                 raise ValueError(f"loss.{term} acts on the style code of model.style_pool='prototype' "
-                                 "(loss.style_class trains its classifier, loss.teacher_code feeds it the "
-                                 "label's code); set that pool or switch the term off")
+                                 "(loss.style_class and loss.restyled_class train its classifier, "
+                                 "loss.teacher_code feeds it the label's code); set that pool or switch the term off")
         teacher = float(config.loss.get("teacher_code", 0.0))
         if not 0.0 <= teacher <= 1.0:
             raise ValueError(f"loss.teacher_code is a share of the label's code, from 0 to 1; got {teacher}")

@@ -42,6 +42,11 @@ class LossConfig:
     # at 1 the injector and the table learn as the label-conditioned bound does, and the classifier
     # learns from loss.style_class alone. Inference always uses the mixture.
     teacher_code: float = _DEFAULTS.teacher_code
+    # restyled_class > 0 (model.style_pool "prototype"): the style classifier and the style extractor
+    # also learn from the content restyled with a reference of another style and action (the restyled
+    # window held fixed, as data), labelled with the reference's style: the style is then seen in
+    # actions the captures show it in only once, or never.
+    restyled_class: float = _DEFAULTS.restyled_class
     velocity: float = _DEFAULTS.velocity
     # With file_units > 0, the stylizer's position losses weigh each coordinate of the model's
     # representation by its standard deviation (scale, set from the data): errors count as in

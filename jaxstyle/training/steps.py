@@ -80,7 +80,7 @@ def stylizer_loss(graphdef: nnx.GraphDef, params: nnx.State, batch: Batch, key: 
         adversary = _adversary_terms(model, sf, m, code, batch["action"], cfg)
         terms.update(adversary)
         total = total + (cfg.action_adversary or cfg.action_confusion) * sum(adversary.values())
-    restyle = ("pair", "style_cycle", "style_consistency", "foot_contact")
+    restyle = ("pair", "style_cycle", "style_consistency", "foot_contact", "restyled_class")
     if any(getattr(cfg, t) for t in restyle):
         terms.update(_restyle_terms(model, batch, cf, code, cfg))
         total = total + sum(getattr(cfg, t) * terms[t] for t in restyle if t in terms)
@@ -125,6 +125,8 @@ def _restyle_terms(model, batch: Batch, cf: jax.Array, code: jax.Array, cfg: Los
     one style and different actions give one result.
     foot_contact: the restyled window's feet stay still where the content's are
     planted (``batch["contacts"]``).
+    restyled_class: the prototype classifier's cross-entropy on the restyled window (held fixed)
+    against the reference's style label.
     """
     x, m = batch["motion"], batch["mask"]
     ref_code = code[cross_partner(x.shape[0])]
@@ -142,6 +144,10 @@ def _restyle_terms(model, batch: Batch, cf: jax.Array, code: jax.Array, cfg: Los
         terms["style_consistency"] = losses.reconstruction(restyled, other, m, 0.0, cfg.position_scale(x.shape[2]))
     if cfg.foot_contact:
         terms["foot_contact"] = losses.foot_skate(cfg.positions(restyled), batch["contacts"], m, skeleton.FOOT_JOINTS)
+    if cfg.restyled_class:
+        held = jax.lax.stop_gradient(restyled)
+        terms["restyled_class"] = losses.cross_entropy(model.style_logits(model.style_features(held, m), m),
+                                                       batch["style"][cross_partner(x.shape[0])])
     return terms
 
 
