@@ -79,6 +79,7 @@ def base_config() -> ml_collections.ConfigDict:
     c.loss.foot_contact = 0.0    # not in the paper: restyled feet stay planted where the content's are
     c.loss.style_consistency = 0.0  # not in the paper: two references of one style, other actions, give one result
     c.loss.action_adversary = 0.0  # not in the paper: an action classifier on the style code (prototype: on its classifier's input), its gradient reversed
+    c.loss.style_adversary = 0.0  # not in the paper: a style classifier on the pooled content features, its gradient reversed
     c.loss.action_confusion = 0.0  # not in the paper: the same classifier; the style extractor pushed towards its uniform answer
     c.loss.style_class = 0.0     # not in the paper: style classifier of model.style_pool="prototype" (cross-entropy)
     c.loss.teacher_code = 0.0    # not in the paper: share of the reference's label code in training's prototype code

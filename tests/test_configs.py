@@ -22,6 +22,7 @@ def test_paper_configs_keep_every_option_of_ours_off():
             ("adain", False, False, "reference")
         assert loss.pair == loss.style_cycle == loss.style_swap == loss.file_units == 0.0
         assert loss.foot_contact == loss.root_path == loss.action_adversary == loss.action_confusion == 0.0
+        assert loss.style_adversary == 0.0 and not model.style_adversary
         assert loss.style_consistency == loss.style_class == loss.teacher_code == loss.restyled_class == 0.0
         assert config.data.representation == "local"
         assert model.style_pool == "joint" and not model.action_adversary

@@ -328,6 +328,38 @@ def test_action_adversary_of_the_prototype_code_reads_the_classifiers_input():
         np.testing.assert_allclose(a, -b, rtol=1e-4, atol=1e-7)
 
 
+def test_style_adversary_reads_the_pooled_content_features_and_the_content_extractor_hides_the_style():
+    from jaxstyle.training.losses_config import LossConfig as LC
+    config = tiny_config(None, **{"loss.style_adversary": 0.5})
+    assert ModelConfig.from_config(config).style_adversary and LC.from_config(config).style_adversary == 0.5
+    cfg = ModelConfig(frames=8, dim=16, depth=1, heads=2, latent_dim=8, num_styles=2, output_residual=True,
+                      style_adversary=True)
+    graphdef, params = state.create("stylizer", cfg, 0)
+    from flax import nnx
+    batch = _batch()
+    x, m = batch["motion"], batch["mask"]
+    loss_cfg = LossConfig(recon=0.0, style_con=0.0, content_con=0.0, style_adversary=0.5)
+    total, terms = stylizer_loss(graphdef, params, batch, jax.random.key(0), loss_cfg)
+
+    def plain(p):  # the same classifier on the same features, with no reversal
+        mm = nnx.merge(graphdef, p)
+        a = mm.style_adversary
+        features = mm.pooled(mm.content_features(x, m)[..., :-3], m)  # the learned channels only
+        logits = a.fc2(jax.nn.gelu(a.fc1(features)))
+        return jnp.mean(optax.softmax_cross_entropy_with_integer_labels(logits, batch["style"]))
+
+    np.testing.assert_allclose(float(terms["style_adversary"]), float(plain(params)), rtol=1e-5)
+    np.testing.assert_allclose(float(total), 0.5 * float(plain(params)), rtol=1e-5)
+    grads = jax.grad(lambda p: stylizer_loss(graphdef, p, batch, jax.random.key(0), loss_cfg)[0])(params)
+    straight = jax.grad(plain)(params)
+    # the classifier descends its cross-entropy, the content extractor climbs it
+    for a, b in zip(jax.tree.leaves(grads["style_adversary"]), jax.tree.leaves(straight["style_adversary"])):
+        np.testing.assert_allclose(a, 0.5 * b, rtol=1e-4, atol=1e-7)
+    assert max(float(jnp.abs(g).max()) for g in jax.tree.leaves(straight["content_extractor"])) > 0
+    for a, b in zip(jax.tree.leaves(grads["content_extractor"]), jax.tree.leaves(straight["content_extractor"])):
+        np.testing.assert_allclose(a, -0.5 * b, rtol=1e-4, atol=1e-7)
+
+
 def test_action_confusion_trains_the_classifier_on_held_features_and_the_extractor_towards_uniform():
     graphdef, params, batch = _prototype_with_adversary()
     from flax import nnx

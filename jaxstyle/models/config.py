@@ -41,6 +41,7 @@ class ModelConfig:
     output_residual: bool = _DEFAULTS.output_residual
     style_pool: str = _DEFAULTS.style_pool
     action_adversary: bool = False
+    style_adversary: bool = False
 
     def __post_init__(self):
         if self.style_source not in STYLE_SOURCES:
@@ -77,7 +78,7 @@ class ModelConfig:
         loss.action_adversary or loss.action_confusion asks for the adversarial action classifier
         (loss.style_class, the prototype code's classifier loss, and loss.teacher_code need
         model.style_pool="prototype")."""
-        fields = {f.name for f in dataclasses.fields(cls)} - {"action_adversary"}
+        fields = {f.name for f in dataclasses.fields(cls)} - {"action_adversary", "style_adversary"}
         values = {k: config.model[k] for k in config.model.keys() if k in fields}
         adversary = any(float(config.loss.get(t, 0.0)) > 0 for t in ("action_adversary", "action_confusion"))
         for term in ("style_class", "teacher_code", "restyled_class"):
@@ -88,4 +89,5 @@ class ModelConfig:
         teacher = float(config.loss.get("teacher_code", 0.0))
         if not 0.0 <= teacher <= 1.0:
             raise ValueError(f"loss.teacher_code is a share of the label's code, from 0 to 1; got {teacher}")
-        return cls(frames=int(config.data.window), action_adversary=adversary, **values)
+        return cls(frames=int(config.data.window), action_adversary=adversary,
+                   style_adversary=float(config.loss.get("style_adversary", 0.0)) > 0, **values)

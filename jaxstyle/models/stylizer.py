@@ -25,14 +25,15 @@ class ProjectionHead(nnx.Module):
         return self.fc2(jax.nn.gelu(self.fc1(x)))
 
 
-class ActionAdversary(nnx.Module):
-    """Features of the style path [B, ...] (`in_features` values per sample) -> action logits [B, A]
-    through a gradient reversal: the classifier learns to read the action from them while the style
-    extractor learns to hide it (not in the paper)."""
+class Adversary(nnx.Module):
+    """Features [B, ...] (`in_features` values per sample) -> class logits [B, C] through a gradient
+    reversal: the classifier learns to read the class from them while the network that made them learns
+    to hide it (not in the paper). The action adversary reads the style path, the style adversary the
+    content path."""
 
-    def __init__(self, in_features: int, dim: int, num_actions: int, *, rngs: nnx.Rngs):
+    def __init__(self, in_features: int, dim: int, num_classes: int, *, rngs: nnx.Rngs):
         self.fc1 = nnx.Linear(in_features, dim, rngs=rngs)
-        self.fc2 = nnx.Linear(dim, num_actions, rngs=rngs)
+        self.fc2 = nnx.Linear(dim, num_classes, rngs=rngs)
 
     def __call__(self, code: jax.Array) -> jax.Array:
         return self.logits(gradient_reversal(code))
@@ -69,8 +70,12 @@ class Stylizer(nnx.Module):
         # The adversary reads the style path's bottleneck: the style code, or with the prototype code
         # the classifier's pooled input (the code itself is then a mix of table rows).
         adversary_in = cfg.dim if cfg.style_pool == "prototype" else cfg.joints * cfg.dim
-        self.action_adversary = (ActionAdversary(adversary_in, cfg.dim, cfg.num_actions, rngs=rngs)
+        self.action_adversary = (Adversary(adversary_in, cfg.dim, cfg.num_actions, rngs=rngs)
                                  if cfg.action_adversary else None)
+        # The style adversary reads the pooled content features (what the content contrastive loss and
+        # the action NCM read), so the content path learns to hold no style.
+        self.style_adversary = (Adversary(cfg.dim, cfg.dim, cfg.num_styles, rngs=rngs)
+                                if cfg.style_adversary else None)
 
     @property
     def label_conditioned(self) -> bool:
@@ -121,6 +126,10 @@ class Stylizer(nnx.Module):
     def action_logits(self, sf: jax.Array, mask: jax.Array | None, code: jax.Array) -> jax.Array:
         """The adversary's action logits [B, A] of ``adversary_input``, through the gradient reversal."""
         return self.action_adversary(self.adversary_input(sf, mask, code))
+
+    def style_logits_of_content(self, cf: jax.Array, mask: jax.Array | None = None) -> jax.Array:
+        """The style adversary's logits [B, S] of the pooled content features, through the gradient reversal."""
+        return self.style_adversary(self.pooled(self.content_channels(cf), mask))
 
     @staticmethod
     def pooled(features: jax.Array, mask: jax.Array | None = None) -> jax.Array:

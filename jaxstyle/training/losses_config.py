@@ -31,6 +31,10 @@ class LossConfig:
     # held fixed, and the style extractor is pushed, with this weight, towards the classifier finding
     # every action equally likely (no reversal, so it cannot win by being confidently wrong).
     action_confusion: float = _DEFAULTS.action_confusion
+    # style_adversary > 0: a classifier reads the style from the pooled content features through a
+    # gradient reversal; the content extractor is pushed, with this weight, to make it fail (the
+    # content features then tell actions apart by what is not style).
+    style_adversary: float = _DEFAULTS.style_adversary
     # style_consistency > 0: the content restyled with two references of one style and different
     # actions must come out the same (a style-disentanglement term).
     style_consistency: float = _DEFAULTS.style_consistency

@@ -76,6 +76,9 @@ def stylizer_loss(graphdef: nnx.GraphDef, params: nnx.State, batch: Batch, key: 
     if cfg.style_class:
         terms["style_class"] = losses.cross_entropy(model.style_logits(sf, m), batch["style"])
         total = total + cfg.style_class * terms["style_class"]
+    if cfg.style_adversary:
+        terms["style_adversary"] = losses.cross_entropy(model.style_logits_of_content(cf, m), batch["style"])
+        total = total + cfg.style_adversary * terms["style_adversary"]
     if cfg.action_adversary or cfg.action_confusion:
         adversary = _adversary_terms(model, sf, m, code, batch["action"], cfg)
         terms.update(adversary)
