@@ -75,7 +75,8 @@ class ModelConfig:
     @classmethod
     def from_config(cls, config: Any) -> "ModelConfig":
         """From a training config: its `model` section, the data window length, and whether
-        loss.action_adversary or loss.action_confusion asks for the adversarial action classifier
+        loss.action_adversary or loss.action_confusion asks for the adversarial action classifier, and
+        whether loss.style_adversary asks for the adversarial style classifier on the content features
         (loss.style_class, the prototype code's classifier loss, and loss.teacher_code need
         model.style_pool="prototype")."""
         fields = {f.name for f in dataclasses.fields(cls)} - {"action_adversary", "style_adversary"}
