@@ -329,9 +329,8 @@ def test_action_adversary_of_the_prototype_code_reads_the_classifiers_input():
 
 
 def test_style_adversary_reads_the_pooled_content_features_and_the_content_extractor_hides_the_style():
-    from jaxstyle.training.losses_config import LossConfig as LC
     config = tiny_config(None, **{"loss.style_adversary": 0.5})
-    assert ModelConfig.from_config(config).style_adversary and LC.from_config(config).style_adversary == 0.5
+    assert ModelConfig.from_config(config).style_adversary and LossConfig.from_config(config).style_adversary == 0.5
     cfg = ModelConfig(frames=8, dim=16, depth=1, heads=2, latent_dim=8, num_styles=2, output_residual=True,
                       style_adversary=True)
     graphdef, params = state.create("stylizer", cfg, 0)
