@@ -29,6 +29,7 @@ import pathlib
 import sys
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 
 import jax  # noqa: E402
 import numpy as np  # noqa: E402
@@ -37,6 +38,7 @@ from jaxstyle import inference  # noqa: E402
 from jaxstyle.evaluation import config as eval_config  # noqa: E402
 from jaxstyle.evaluation import evaluators, protocol, runner  # noqa: E402
 from jaxstyle.training import state  # noqa: E402
+from restyle_judge import load_ckpt  # noqa: E402
 
 
 def _classifier_predictions(run, ds, windows: np.ndarray) -> np.ndarray:
@@ -46,11 +48,8 @@ def _classifier_predictions(run, ds, windows: np.ndarray) -> np.ndarray:
     return np.asarray(model.style_logits(model.style_features(x, m), m)).argmax(-1)
 
 
-BUNDLED = "bundled"  # --ckpt bundled: the model that ships in jaxstyle/pretrained
-
-
 def measure(ckpt: str, cfg, replication: int, evaluators_dir: str | None = None) -> dict:
-    run = inference.load_pretrained() if ckpt == BUNDLED else inference.load_run(ckpt)
+    run = load_ckpt(ckpt)
     ds = inference.load_dataset(run, None, None)
     folder = runner.evaluators_directory(run, ds, cfg, evaluators_dir=evaluators_dir)
     ctx = protocol.Context(run, ds, evaluators.get_evaluators(ds, cfg, folder, False), cfg)

@@ -92,6 +92,11 @@ class Judge:
 BUNDLED = "bundled"  # --ckpt bundled: the model that ships in jaxstyle/pretrained
 
 
+def load_ckpt(ckpt: str, branches=None) -> inference.Run:
+    """The run of a --ckpt value: a run directory, or BUNDLED for the shipped model (`branches` of it only)."""
+    return inference.load_pretrained(branches=branches) if ckpt == BUNDLED else inference.load_run(ckpt)
+
+
 STYLE_JUDGES = ("style", "style per action")
 
 
@@ -103,7 +108,7 @@ def model_view(run, clip) -> np.ndarray:
 
 def judge_run(ckpt: str, data: pathlib.Path, judge: Judge | None, strength: float = 1.0, by_name: bool = False):
     """(judge, verdict rows, counts) of one run; counts is None for a run with nothing to judge."""
-    run = inference.load_pretrained(branches=("stylizer",)) if ckpt == BUNDLED else inference.load_run(ckpt)
+    run = load_ckpt(ckpt, branches=("stylizer",))
     ds = inference.load_dataset(run)
     judge = judge or Judge(ds)
     if by_name and not run.codes_per_style:
