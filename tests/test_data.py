@@ -256,6 +256,30 @@ def test_synthetic_generation_is_deterministic_and_well_formed(tmp_path):
         assert length.std() < 1e-6 * max(length.mean(), 1)
 
 
+@pytest.mark.parametrize("action", ["walk", "run", "trans"])
+def test_synthetic_gaits_travel_where_they_face_on_planted_feet(action):
+    """The stance foot (the lower one) stays still on the ground, and the path follows the facing
+    whatever the heading (a generator that turned the steps twice sent walks off at their heading's angle)."""
+    for seed in (3, 7):
+        c = synthetic.sample_content(action, seed)
+        pos = bvh.world_positions(synthetic.render(c, "old", 0.9))
+        j = synthetic.J
+        low = {s: np.minimum(pos[:, j[f"{s}Foot"], 1], pos[:, j[f"{s}ToeBase"], 1]) for s in ("Left", "Right")}
+        left = low["Left"] <= low["Right"]
+        ankle = np.where(left[:, None], pos[:, j["LeftFoot"], ::2], pos[:, j["RightFoot"], ::2])
+        grounded = np.minimum(low["Left"], low["Right"]) < 0.2
+        held = (left[1:] == left[:-1]) & grounded[1:] & grounded[:-1]
+        assert held.sum() > 10
+        slide = np.linalg.norm(np.diff(ankle, axis=0), axis=-1)[held]
+        root_step = np.linalg.norm(np.diff(pos[:, 0, ::2], axis=0), axis=-1).mean()
+        assert slide.max() < 1e-3 * root_step
+        across = pos[:, j["LeftArm"]] - pos[:, j["RightArm"]] + pos[:, j["LeftUpLeg"]] - pos[:, j["RightUpLeg"]]
+        facing = np.angle(np.exp(1j * np.arctan2(-across[:, 2], across[:, 0])).mean())
+        travel = pos[-1, 0, ::2] - pos[0, 0, ::2]
+        off = np.degrees(np.angle(np.exp(1j * (np.arctan2(travel[0], travel[1]) - facing))))
+        assert abs(off) < (15 if action == "run" else 5), (action, seed, off)
+
+
 def test_synthetic_classes_are_not_separable_by_one_number(small_synthetic):
     ds = small_synthetic
     tr, va = ds.train_indices, ds.val_indices

@@ -27,7 +27,10 @@ from jaxstyle import bvh, kinematics, quat, skeleton
 from jaxstyle.data.labels import ACTIONS, STYLES
 
 # Bump when the generator changes what it produces (cached datasets then miss).
-VERSION = 1
+# 2: the stance foot's steps are taken in the heading-free frame (version 1 turned them by the heading
+# twice, so a walk travelled at its heading's angle off its facing and its stance foot slid); a run is in
+# the air while its legs are split, not at mid-stance, and keeps its pace there.
+VERSION = 2
 
 NAMES = skeleton.SOURCE_NAMES
 PARENTS = skeleton.SOURCE_PARENTS
@@ -217,9 +220,11 @@ def _gait(pose: _Pose, t, c: Content, st: Style, envelope, run: bool):
     pose.add("pelvis_roll", 3.5 * st.sway * amp * np.sin(2 * phi))
     pose.add("spine_yaw", -7 * st.twist * amp * np.sin(phi))
     pose.add("lean", (9 if run else 1.5) * envelope)
-    pose.add("bob", (0.45 if run else 0.25) * st.bounce * amp * np.cos(2 * phi))
+    # A walk is highest at mid-stance (the stance foot under the body); a run lowest there, and in the air
+    # while the legs are split between toe-off and the next foot strike.
+    pose.add("bob", (-0.45 if run else 0.25) * st.bounce * amp * np.cos(2 * phi))
     if run:
-        pose.add("flight", 0.6 * st.bounce * np.clip(amp, 0, 1.3) * np.maximum(0, np.cos(2 * phi)) ** 2)
+        pose.add("flight", 0.6 * st.bounce * np.clip(amp, 0, 1.3) * np.maximum(0, -np.cos(2 * phi)) ** 2)
 
 
 def _animate(c: Content, st: Style, fps: float) -> tuple[_Pose, np.ndarray]:
@@ -359,7 +364,14 @@ def _solve_root(rot: np.ndarray, offsets: np.ndarray, pose: _Pose, c: Content, f
     step = -(anchor - anchor_prev)
     step[0] = 0.0
     airborne = pose["flight"] > 0.05
-    step[airborne] = 0.0  # no push-off from a foot in the air
+    if c.action == "jump":
+        step[airborne] = 0.0  # no push-off from a foot in the air; the jump's travel curve moves it
+    elif airborne.any() and not airborne.all():
+        step[airborne] = [0.0, 0.0, step[~airborne, 2].mean()]  # a run's flight keeps the pace of its stances
+    # `rot` holds the heading, so the steps are in world axes; the heading is applied to the path below,
+    # so turn them back to the content's own frame first.
+    step[:, 0], step[:, 2] = (np.cos(c.heading) * step[:, 0] - np.sin(c.heading) * step[:, 2],
+                              np.sin(c.heading) * step[:, 0] + np.cos(c.heading) * step[:, 2])
     root = np.cumsum(step, axis=0)
     root[:, 2] += pose["travel"]
     root[:, 1] = -np.minimum(left_low, right_low) + pose["bob"] + pose["flight"]
