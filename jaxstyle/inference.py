@@ -25,6 +25,7 @@ from flax import nnx
 
 from jaxstyle import batching
 from jaxstyle.data import dataset as dataset_lib
+from jaxstyle.data import synthetic
 from jaxstyle.training import run_files, state
 from jaxstyle.training.run_files import RunError
 
@@ -367,6 +368,10 @@ def load_dataset(run: Run, cache_dir: str | None = None, data_dir: str | None = 
         spec = dataclasses.replace(spec, data_dir=str(data_dir))
     cache_dir = cache_dir or (run.config.get("cache_dir") or None)
     ds = dataset_lib.load(spec, cache_dir)
+    if ds.key != run.info["key"] and spec.dataset == "synthetic":
+        raise RunError(
+            f"{run.workdir}: the embedded synthetic data has changed since this run was trained (generator "
+            f"version {synthetic.VERSION}; cache key {ds.key} vs {run.info['key']}); retrain the run")
     if ds.key != run.info["key"]:
         raise RunError(
             f"{run.workdir}: the data at {spec.data_dir or 'synthetic'} no longer matches the data this "

@@ -701,3 +701,13 @@ def test_evaluators_trained_together_equal_each_trained_alone(tiny_run):
         for a, b in zip(jax.tree.leaves((ev.params, ev.rest)), jax.tree.leaves((alone.params, alone.rest))):
             np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
         assert ev.meta["val_accuracy"] == alone.meta["val_accuracy"]
+
+
+def test_a_synthetic_run_of_an_older_generator_is_told_to_retrain(tiny_run):
+    import dataclasses
+    run = inference.load_run(tiny_run.workdir)
+    assert run.synthetic
+    stale = dataclasses.replace(run, info={**run.info, "key": "0123abcd"})
+    with pytest.raises(RunError, match="embedded synthetic data has changed since this run was trained "
+                                                  r"\(generator version \d+; cache key \w+ vs 0123abcd\); retrain the run"):
+        inference.load_dataset(stale, str(tiny_run.cache))
