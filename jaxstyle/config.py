@@ -62,6 +62,8 @@ def base_config() -> ml_collections.ConfigDict:
     c.model.content_residual = False  # SAIN/TAIN: keep the un-normalised stream (IN only before attention/MLP)
     c.model.injection = "adain"  # "residual": TADA/SADA edit the content's statistics instead of replacing them
     c.model.output_residual = False  # the stylizer outputs content + a learned change (CF carries the content)
+    c.model.path_transform = False  # with output_residual: the content's root ground path is turned and stretched
+                                    # about its first frame by a learned 2x2 map per window before the change is added
     c.model.style_source = "reference"  # "label": a learned code per style label (the supervised bound)
     c.model.style_pool = "joint"  # "global": one D-vector per reference (SF over frames and joints), decoded per joint;
                                   # "prototype": learned per-style codes mixed by a style classifier of the reference

@@ -127,3 +127,46 @@ def test_fit_prior_matches_the_moments_of_each_actions_posteriors():
     m1, s1 = fit_prior(mean[:1], log_var[:1], np.asarray([1]), num_actions=2)
     np.testing.assert_allclose(m1[1], mean[0], atol=1e-6)
     np.testing.assert_allclose(s1[1], np.diag(np.exp(0.5 * log_var[0])), atol=1e-6)
+
+
+def test_path_transform_turns_and_stretches_the_roots_path_about_its_first_frame():
+    from jaxstyle.models.style_injector import StyleInjector
+    base = _motion(3, b=2)
+    # A quarter turn (x, z) -> (z, -x) for window 0, a doubling for window 1, as changes of the identity.
+    change = jnp.asarray([[-1.0, 1.0, -1.0, -1.0], [1.0, 0.0, 0.0, 1.0]])
+    out = StyleInjector.mapped_path(base, change)
+    start = base[:, :1, 0, ::2]
+    rel = base[:, :, 0, ::2] - start
+    np.testing.assert_allclose(out[0, :, 0, ::2] - start[0], jnp.stack([rel[0, :, 1], -rel[0, :, 0]], -1), atol=1e-6)
+    np.testing.assert_allclose(out[1, :, 0, ::2] - start[1], 2.0 * rel[1], atol=1e-6)
+    np.testing.assert_array_equal(out[:, 0], base[:, 0])          # the first frame stays where it is
+    np.testing.assert_array_equal(out[..., 0, 1], base[..., 0, 1])  # the root's height is not mapped
+    np.testing.assert_array_equal(out[:, :, 1:], base[:, :, 1:])    # nor are the other joints
+
+
+def test_path_transform_starts_as_the_plain_residual_stylizer_and_learns_its_map():
+    plain = ModelConfig(frames=8, dim=16, depth=1, heads=2, output_residual=True)
+    mapped = ModelConfig(frames=8, dim=16, depth=1, heads=2, output_residual=True, path_transform=True)
+    a, b = Stylizer(plain, rngs=nnx.Rngs(0)), Stylizer(mapped, rngs=nnx.Rngs(0))
+    content, style, m = _motion(0), _motion(1), _mask()
+    np.testing.assert_allclose(b(content, m, style, m), a(content, m, style, m), atol=1e-6)
+    graphdef, params = nnx.split(b, nnx.Param)
+
+    def travel(p):  # the mean root x/z of the result, which only the path map and the output layer move
+        return nnx.merge(graphdef, p)(content, m, style, m)[:, :, 0, ::2].sum()
+
+    grad = jax.grad(travel)(params)
+    assert float(jnp.abs(grad["style_injector"]["path_map"]["kernel"][...]).sum()) > 0
+    with pytest.raises(ValueError, match="model.path_transform maps the content's root path"):
+        ModelConfig(path_transform=True)
+
+
+def test_path_transform_needs_the_local_representation():
+    from jaxstyle.config import base_config
+    config = base_config()
+    config.model.output_residual = config.model.path_transform = True
+    config.data.representation = "velocity"
+    with pytest.raises(ValueError, match="data.representation='local' holds; got 'velocity'"):
+        ModelConfig.from_config(config)
+    config.data.representation = "local"
+    assert ModelConfig.from_config(config).path_transform

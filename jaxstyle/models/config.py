@@ -39,6 +39,7 @@ class ModelConfig:
     style_source: str = _DEFAULTS.style_source
     injection: str = _DEFAULTS.injection
     output_residual: bool = _DEFAULTS.output_residual
+    path_transform: bool = _DEFAULTS.path_transform
     style_pool: str = _DEFAULTS.style_pool
     action_adversary: bool = False
     style_adversary: bool = False
@@ -57,6 +58,9 @@ class ModelConfig:
             raise ValueError("model.style_source='label' takes its code from the style label, so neither "
                              "loss.action_adversary nor a model.style_pool other than 'joint' (both act on a reference's "
                              "code) applies; switch them off")
+        if self.path_transform and not self.output_residual:
+            raise ValueError("model.path_transform maps the content's root path that model.output_residual "
+                             "carries to the output; set model.output_residual=True or switch it off")
         if self.blocks not in BLOCK_SETS:
             raise ValueError(f"model.blocks must be one of {', '.join(BLOCK_SETS)}, got {self.blocks!r}")
         if self.dim % self.heads:
@@ -87,6 +91,9 @@ class ModelConfig:
                 raise ValueError(f"loss.{term} acts on the style code of model.style_pool='prototype' "
                                  "(loss.style_class and loss.restyled_class train its classifier, "
                                  "loss.teacher_code feeds it the label's code); set that pool or switch the term off")
+        if values.get("path_transform") and config.data.representation != "local":
+            raise ValueError("model.path_transform maps the root's path about its first frame, which "
+                             f"data.representation='local' holds; got {config.data.representation!r}")
         teacher = float(config.loss.get("teacher_code", 0.0))
         if not 0.0 <= teacher <= 1.0:
             raise ValueError(f"loss.teacher_code is a share of the label's code, from 0 to 1; got {teacher}")

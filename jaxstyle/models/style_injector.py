@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import jax
+import jax.numpy as jnp
 from flax import nnx
 
 from jaxstyle.models.config import ModelConfig
+from jaxstyle.models.pooling import pool
 from jaxstyle.nn import SADA, TADA
 
 
@@ -23,6 +25,10 @@ class StyleInjector(nnx.Module):
         self.blocks = nnx.List(blocks)
         self.out = nnx.Linear(cfg.dim, 3, rngs=rngs)
         self.output_residual = cfg.output_residual
+        # path_transform: 4 entries of a 2x2 map per window, zero at the start (the identity), read from
+        # the features of the first frame (the pivot, whose pose sets the window's placement) and of all.
+        self.path_map = (nnx.Linear(2 * cfg.dim, 4, kernel_init=nnx.initializers.zeros, rngs=rngs)
+                         if cfg.path_transform else None)
 
     def __call__(self, content: jax.Array, style: jax.Array, mask: jax.Array | None = None) -> jax.Array:
         """With output_residual, `content` is [B, T, J, D + 3]: CF and the content's positions, to which
@@ -30,4 +36,24 @@ class StyleInjector(nnx.Module):
         h, base = (content[..., :-3], content[..., -3:]) if self.output_residual else (content, None)
         for block in self.blocks:
             h = block(h, style, mask)
-        return self.out(h) if base is None else base + self.out(h)
+        if base is None:
+            return self.out(h)
+        if self.path_map is not None:
+            summary = jnp.concatenate([jnp.mean(h[:, 0], axis=1), pool(h, mask)], axis=-1)
+            base = self.mapped_path(base, self.path_map(summary))
+        return base + self.out(h)
+
+    @staticmethod
+    def mapped_path(base: jax.Array, change: jax.Array) -> jax.Array:
+        """`base` [B, T, J, 3] with its root's x/z path mapped by I + change ([B, 4], row-major 2x2) about
+        its first frame (model.path_transform).
+
+        The map acts on the standardised values; about the first frame (where the window's canonical
+        placement puts the root at the origin) a linear map of the path in file units is a linear map
+        of the standardised path, so a turn and a change of pace are both one such map.
+        """
+        ground = base[:, :, 0, ::2]                                    # [B, T, 2]: root x, z
+        start = ground[:, :1]
+        matrix = jnp.eye(2, dtype=base.dtype) + change.reshape(-1, 2, 2)
+        moved = start + jnp.einsum("bij,btj->bti", matrix, ground - start)
+        return base.at[:, :, 0, 0].set(moved[..., 0]).at[:, :, 0, 2].set(moved[..., 1])
