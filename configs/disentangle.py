@@ -38,6 +38,10 @@ What it changes against the paper's model (configs/xia.py, configs/ablation.py:f
                           stylized generation then lost FID and accuracy (RESULTS.md).
 The bound (synthetic only) replaces the reference by a learned code per style label and trains on
 the exact pairs alone: how well content + target style label -> true rendering can be learned here.
+It also maps the content's root path (model.path_transform): the content's path on the ground is
+turned and stretched about its first frame by a learned 2x2 map per window before the change is
+added, as a style's pace and the turn of its hips at the placing frame act on the whole path (the
+bound's error 1.40 -> 1.24 at step 3000; the reference-driven models lost on every figure with it).
 """
 
 import pathlib
@@ -60,7 +64,7 @@ VARIANTS = {
     "xia": ("xia.py", XIA, True),
     "synthetic": ("quickstart.py", RESTYLE, False),
     "unpaired": ("quickstart.py", dict(model=RESTYLE["model"], loss={**RESTYLE["loss"], "pair": 0.0}), False),
-    "bound": ("quickstart.py", dict(model={**RESTYLE["model"], "style_source": "label"},
+    "bound": ("quickstart.py", dict(model={**RESTYLE["model"], "style_source": "label", "path_transform": True},
                                     loss=dict(pair=1.0, style_con=0.0, file_units=1.0)), False),
 }
 

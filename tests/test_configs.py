@@ -25,7 +25,7 @@ def test_paper_configs_keep_every_option_of_ours_off():
         assert loss.style_adversary == 0.0 and not model.style_adversary
         assert loss.style_consistency == loss.style_class == loss.teacher_code == loss.restyled_class == 0.0
         assert config.data.representation == "local"
-        assert model.style_pool == "joint" and not model.action_adversary
+        assert model.style_pool == "joint" and not model.action_adversary and not model.path_transform
         assert model.latent_prior == "normal" and config.loss.kl == 1e-2
 
 
@@ -47,6 +47,8 @@ def test_restyling_variants(variant, dataset, generator):
     assert (model.style_pool == "prototype") == (loss.style_class > 0) == (variant == "xia")
     if variant in ("xia", "synthetic", "unpaired"):
         assert (loss.style_cycle > 0) == (loss.style_swap > 0) == (variant != "xia")
+    # Only the bound maps the content's root path (the reference-driven models lost with it).
+    assert model.path_transform == (variant == "bound")
     # Only the Xia model trains the generator, and samples it from the fitted prior with the weaker KL term.
     assert (model.latent_prior == "fitted") == (config.loss.kl == 1e-3) == (variant == "xia")
 
