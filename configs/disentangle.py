@@ -41,7 +41,7 @@ the exact pairs alone: how well content + target style label -> true rendering c
 It also maps the content's root path (model.path_transform): the content's path on the ground is
 turned and stretched about its first frame by a learned 2x2 map per window before the change is
 added, as a style's pace and the turn of its hips at the placing frame act on the whole path (the
-bound's error 1.40 -> 1.24 at step 3000; the reference-driven models lost on every figure with it).
+bound's error 1.41 -> 1.23 at step 3000 by eval.py; the reference-driven models lost with it).
 """
 
 import pathlib
