@@ -170,7 +170,7 @@ def test_train_evaluate_and_generate_on_a_100style_folder(tmp_path):
     assert set(frames) <= set(info["actions"]) and all(1 <= f <= 8 for f in frames.values())
     run = inference.load_run(workdir)
     # The generator's action embedding has a row for each of the data's eight actions.
-    assert run.params["generator"]["action_token"]["embedding"].value.shape == (8, 16)
+    assert run.params["generator"]["action_token"]["embedding"][...].shape == (8, 16)
     motion = transfer.generate(run, "idle", None, 2, 0)
     assert motion.shape == (2, 8, 21, 3) and np.isfinite(motion).all()
     with pytest.raises(transfer.TransferError, match="this run knows: forward_walk, backward_walk"):
