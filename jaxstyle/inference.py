@@ -368,11 +368,11 @@ def load_dataset(run: Run, cache_dir: str | None = None, data_dir: str | None = 
         spec = dataclasses.replace(spec, data_dir=str(data_dir))
     cache_dir = cache_dir or (run.config.get("cache_dir") or None)
     ds = dataset_lib.load(spec, cache_dir)
-    if ds.key != run.info["key"] and spec.dataset == "synthetic":
-        raise RunError(
-            f"{run.workdir}: the embedded synthetic data has changed since this run was trained (generator "
-            f"version {synthetic.VERSION}; cache key {ds.key} vs {run.info['key']}); retrain the run")
     if ds.key != run.info["key"]:
+        if spec.dataset == "synthetic":
+            raise RunError(
+                f"{run.workdir}: the embedded synthetic data has changed since this run was trained (generator "
+                f"version {synthetic.VERSION}; cache key {ds.key} vs {run.info['key']}); retrain the run")
         raise RunError(
             f"{run.workdir}: the data at {spec.data_dir or 'synthetic'} no longer matches the data this "
             f"run was trained on (cache key {ds.key} vs {run.info['key']}); pass --data_dir with the "
