@@ -227,67 +227,85 @@ def _gait(pose: _Pose, t, c: Content, st: Style, envelope, run: bool):
         pose.add("flight", 0.6 * st.bounce * np.clip(amp, 0, 1.3) * np.maximum(0, -np.cos(2 * phi)) ** 2)
 
 
-def _animate(c: Content, st: Style, fps: float) -> tuple[_Pose, np.ndarray]:
-    """Joint-angle curves of a content in a (blended) style; the noise belongs to the content."""
-    frames = int(round(c.duration * fps))
-    t = np.arange(frames) / fps
-    pose = _Pose(frames)
-    d, a, side = c.duration, c.amplitude * st.vigor, c.side
-    s_kick = "L" if side > 0 else "R"
-    s_other = "R" if side > 0 else "L"
-    if c.action in ("walk", "run"):
-        _gait(pose, t, c, st, np.ones(frames), run=c.action == "run")
-    elif c.action == "trans":
-        if c.variant == 0:    # walk, slow down, stand
-            env = _keys(t, d, [0, 0.45, 0.8, 1.0], [1, 1, 0, 0])
-        elif c.variant == 1:  # stand, start walking
-            env = _keys(t, d, [0, 0.25, 0.6, 1.0], [0, 0, 1, 1])
-        else:                 # walk, stop, walk on
-            env = _keys(t, d, [0, 0.25, 0.45, 0.6, 0.85, 1.0], [1, 1, 0.05, 0.05, 1, 1])
-        _gait(pose, t, c, st, env, run=False)
-    elif c.action == "jump":
-        k = [0, 0.15, 0.32, 0.42, 0.5, 0.6, 0.72, 0.88, 1.0]
-        crouch = _keys(t, d, k, [0, 0, 1, 0.1, 0.3, 0.2, 0.9, 0.1, 0])
-        for s in "LR":
-            pose.add(f"{s}hip_flex", 55 * a * crouch)
-            pose.add(f"{s}knee", 95 * a * crouch)
-            pose.add(f"{s}ankle", -28 * a * crouch + _keys(t, d, k, [0, 0, 0, 35, 20, 20, 0, 0, 0]))
-            pose.add(f"{s}sh_flex", _keys(t, d, k, [0, 0, -45, 150, 120, 60, 20, 0, 0]) * a)
-            pose.add(f"{s}elbow", 15 * crouch + 10)
-        pose.add("lean", 32 * a * crouch)
-        pose.add("flight", _keys(t, d, k, [0, 0, 0, 0.3, 1.0, 0.3, 0, 0, 0]) * 4.5 * a * st.bounce ** 0.3)
-        pose.add("travel", _keys(t, d, k, [0, 0, 0, 2, 7, 12, 14, 14, 14]) * a * (0.5 + 0.5 * c.variant / 2))
-    elif c.action == "kick":
-        k = [0, 0.2, 0.35, 0.48, 0.6, 0.8, 1.0]
-        pose.add(f"{s_kick}hip_flex", _keys(t, d, k, [0, 0, 35, 85, 30, 0, 0]) * a)
-        pose.add(f"{s_kick}knee", _keys(t, d, k, [0, 0, 85, 10, 60, 5, 0]) * a)
-        pose.add(f"{s_kick}ankle", _keys(t, d, k, [0, 0, 10, 30, 10, 0, 0]))
-        pose.add(f"{s_other}knee", _keys(t, d, k, [0, 5, 12, 15, 12, 5, 0]))
-        pose.add("lean", _keys(t, d, k, [0, 0, -5, -14, -5, 0, 0]) * a)
-        for s in "LR":
-            pose.add(f"{s}arm_out", _keys(t, d, k, [0, 5, 25, 40, 25, 5, 0]) * a)
-            pose.add(f"{s}elbow", _keys(t, d, k, [5, 10, 30, 40, 30, 10, 5]))
-        pose.add("pelvis_yaw", _keys(t, d, k, [0, 0, 8, 15, 8, 0, 0]) * side)
-    elif c.action == "punch":
-        punches = 2 + c.variant % 2
-        guard = _keys(t, d, [0, 0.12, 0.9, 1.0], [0, 1, 1, 0.4])
-        for s in "LR":
-            pose.add(f"{s}sh_flex", 45 * guard)
-            pose.add(f"{s}elbow", 115 * guard)
-            pose.add(f"{s}knee", 14 * guard)
-            pose.add(f"{s}arm_out", 8 * guard)
-        pose.add(f"{s_kick}hip_flex", 14 * guard)
-        pose.add(f"{s_other}hip_flex", -8 * guard)
-        for i in range(punches):
-            centre = (0.2 + 0.65 * (i + 0.5) / punches) * d
-            width = 0.16 * d / punches
-            ext = np.exp(-0.5 * ((t - centre) / width) ** 2) * a
-            s = s_kick if i % 2 == 0 else s_other
-            pose.add(f"{s}sh_flex", 45 * ext)
-            pose.add(f"{s}elbow", -110 * np.minimum(ext, 1.0))
-            pose.add("spine_yaw", (-18 if s == "L" else 18) * ext)
-        pose.add("lean", 6 * guard)
-    # Style: posture offsets and oscillations shared by every action.
+def _gait_action(pose: _Pose, t, c: Content, st: Style, a: float):
+    """Walk and run: a steady gait."""
+    _gait(pose, t, c, st, np.ones(len(t)), run=c.action == "run")
+
+
+def _transition(pose: _Pose, t, c: Content, st: Style, a: float):
+    """A walk whose gait fades in or out by the variant's envelope."""
+    d = c.duration
+    if c.variant == 0:    # walk, slow down, stand
+        env = _keys(t, d, [0, 0.45, 0.8, 1.0], [1, 1, 0, 0])
+    elif c.variant == 1:  # stand, start walking
+        env = _keys(t, d, [0, 0.25, 0.6, 1.0], [0, 0, 1, 1])
+    else:                 # walk, stop, walk on
+        env = _keys(t, d, [0, 0.25, 0.45, 0.6, 0.85, 1.0], [1, 1, 0.05, 0.05, 1, 1])
+    _gait(pose, t, c, st, env, run=False)
+
+
+def _jump(pose: _Pose, t, c: Content, st: Style, a: float):
+    """Crouch, take off with the arms thrown up, fly forward, land in a crouch."""
+    d = c.duration
+    k = [0, 0.15, 0.32, 0.42, 0.5, 0.6, 0.72, 0.88, 1.0]
+    crouch = _keys(t, d, k, [0, 0, 1, 0.1, 0.3, 0.2, 0.9, 0.1, 0])
+    for s in "LR":
+        pose.add(f"{s}hip_flex", 55 * a * crouch)
+        pose.add(f"{s}knee", 95 * a * crouch)
+        pose.add(f"{s}ankle", -28 * a * crouch + _keys(t, d, k, [0, 0, 0, 35, 20, 20, 0, 0, 0]))
+        pose.add(f"{s}sh_flex", _keys(t, d, k, [0, 0, -45, 150, 120, 60, 20, 0, 0]) * a)
+        pose.add(f"{s}elbow", 15 * crouch + 10)
+    pose.add("lean", 32 * a * crouch)
+    pose.add("flight", _keys(t, d, k, [0, 0, 0, 0.3, 1.0, 0.3, 0, 0, 0]) * 4.5 * a * st.bounce ** 0.3)
+    pose.add("travel", _keys(t, d, k, [0, 0, 0, 2, 7, 12, 14, 14, 14]) * a * (0.5 + 0.5 * c.variant / 2))
+
+
+def _kick(pose: _Pose, t, c: Content, st: Style, a: float):
+    """One kick of the content's side leg, balanced by the arms and the pelvis."""
+    d, side = c.duration, c.side
+    s_kick, s_other = ("L", "R") if side > 0 else ("R", "L")
+    k = [0, 0.2, 0.35, 0.48, 0.6, 0.8, 1.0]
+    pose.add(f"{s_kick}hip_flex", _keys(t, d, k, [0, 0, 35, 85, 30, 0, 0]) * a)
+    pose.add(f"{s_kick}knee", _keys(t, d, k, [0, 0, 85, 10, 60, 5, 0]) * a)
+    pose.add(f"{s_kick}ankle", _keys(t, d, k, [0, 0, 10, 30, 10, 0, 0]))
+    pose.add(f"{s_other}knee", _keys(t, d, k, [0, 5, 12, 15, 12, 5, 0]))
+    pose.add("lean", _keys(t, d, k, [0, 0, -5, -14, -5, 0, 0]) * a)
+    for s in "LR":
+        pose.add(f"{s}arm_out", _keys(t, d, k, [0, 5, 25, 40, 25, 5, 0]) * a)
+        pose.add(f"{s}elbow", _keys(t, d, k, [5, 10, 30, 40, 30, 10, 5]))
+    pose.add("pelvis_yaw", _keys(t, d, k, [0, 0, 8, 15, 8, 0, 0]) * side)
+
+
+def _punch(pose: _Pose, t, c: Content, st: Style, a: float):
+    """A guard held through two or three punches thrown by alternating arms."""
+    d = c.duration
+    s_kick, s_other = ("L", "R") if c.side > 0 else ("R", "L")
+    punches = 2 + c.variant % 2
+    guard = _keys(t, d, [0, 0.12, 0.9, 1.0], [0, 1, 1, 0.4])
+    for s in "LR":
+        pose.add(f"{s}sh_flex", 45 * guard)
+        pose.add(f"{s}elbow", 115 * guard)
+        pose.add(f"{s}knee", 14 * guard)
+        pose.add(f"{s}arm_out", 8 * guard)
+    pose.add(f"{s_kick}hip_flex", 14 * guard)
+    pose.add(f"{s_other}hip_flex", -8 * guard)
+    for i in range(punches):
+        centre = (0.2 + 0.65 * (i + 0.5) / punches) * d
+        width = 0.16 * d / punches
+        ext = np.exp(-0.5 * ((t - centre) / width) ** 2) * a
+        s = s_kick if i % 2 == 0 else s_other
+        pose.add(f"{s}sh_flex", 45 * ext)
+        pose.add(f"{s}elbow", -110 * np.minimum(ext, 1.0))
+        pose.add("spine_yaw", (-18 if s == "L" else 18) * ext)
+    pose.add("lean", 6 * guard)
+
+
+_ACTION_CURVES = {"walk": _gait_action, "run": _gait_action, "trans": _transition, "jump": _jump,
+                  "kick": _kick, "punch": _punch}
+
+
+def _add_style(pose: _Pose, t, c: Content, st: Style):
+    """The style's posture offsets and oscillations, shared by every action."""
     pose.add("lean", st.lean)
     pose.add("head", st.head)
     for s in "LR":
@@ -303,6 +321,10 @@ def _animate(c: Content, st: Style, fps: float) -> tuple[_Pose, np.ndarray]:
     if c.action not in ("walk", "run", "trans"):
         pose.add("bob", 0.12 * (st.bounce - 1.0) * np.sin(2 * phi))
         pose.add("pelvis_roll", 2.0 * (st.sway - 1.0) * np.sin(phi))
+
+
+def _add_noise(pose: _Pose, t, c: Content, st: Style):
+    """The content's own smooth noise (seeded by the content), and the style's tremor."""
     rng = np.random.default_rng([c.seed, 1])
     for key in ("lean", "head", "spine_yaw", "Lsh_flex", "Rsh_flex", "Lelbow", "Relbow",
                 "Lhip_flex", "Rhip_flex", "Lknee", "Rknee", "pelvis_yaw"):
@@ -310,6 +332,16 @@ def _animate(c: Content, st: Style, fps: float) -> tuple[_Pose, np.ndarray]:
     if st.tremor:
         for key in ("head", "Lelbow", "Relbow", "Lsh_flex", "Rsh_flex"):
             pose.add(key, _smooth_noise(rng, t, st.tremor, 5.0, 9.0))
+
+
+def _animate(c: Content, st: Style, fps: float) -> tuple[_Pose, np.ndarray]:
+    """Joint-angle curves of a content in a (blended) style; the noise belongs to the content."""
+    frames = int(round(c.duration * fps))
+    t = np.arange(frames) / fps
+    pose = _Pose(frames)
+    _ACTION_CURVES[c.action](pose, t, c, st, c.amplitude * st.vigor)
+    _add_style(pose, t, c, st)
+    _add_noise(pose, t, c, st)
     return pose, t
 
 
