@@ -13,7 +13,11 @@ unchanged. Then, per action, how far the root travels over the window (content,
 truth, result) and how well the result's change of travel follows the truth's;
 and the foot skate (``jaxstyle.contacts``: mean horizontal speed of a foot
 joint while the content's foot is planted, % of the skeleton height per second)
-of the content and of the result. Prints its figures; asserts nothing.
+of the content and of the result. For a run with a learned code per style
+(``model.style_pool="prototype"``), also the error split by whether its style
+classifier names each reference's style, and the error with each reference's
+label row of the code table in place of the classifier's mixture (what a
+perfect classifier would give). Prints its figures; asserts nothing.
 """
 
 import argparse
@@ -25,6 +29,7 @@ sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
 import numpy as np  # noqa: E402
 
 from jaxstyle import contacts, inference  # noqa: E402
+from prototype_codes import _classifier_predictions  # noqa: E402
 
 
 def pairs_of(ds, pool, rng, count=300):
@@ -76,6 +81,17 @@ def skate(ds, windows, motion, content) -> float:
     return float(np.mean(values)) if values else float("nan")
 
 
+def by_classifier(run, ds, content, ref, truth, mask, out):
+    """Prototype-code runs: the error where the classifier is right and wrong, and with the label rows."""
+    right = _classifier_predictions(run, ds, ref) == ds.style[ref]
+    named = run.denormalize(run.inject(ds.motion(content), run.label_codes(ds.style[ref]), ds.mask[content]))
+    print(f"  style classifier right for {right.mean():.1%} of the references")
+    for name, result in (("classifier's code", out), ("reference's label row", named)):
+        for part, sel in (("all", np.ones_like(right)), ("classifier right", right), ("classifier wrong", ~right)):
+            if sel.any():
+                print(f"  {name}, {part} ({sel.sum()}): {error_parts(result[sel], truth[sel], mask[sel])}")
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--ckpt", action="append", required=True)
@@ -100,6 +116,8 @@ def main():
         travel_by_action(ds, content, windows, truth, out, ds.mask[content].sum(1), ds.mask[gt].sum(1))
         print(f"  foot skate (% height/s): content {skate(ds, windows, windows, content):.2f}, "
               f"result {skate(ds, windows, out, content):.2f}")
+        if run.codes_per_style and not run.label_conditioned:
+            by_classifier(run, ds, content, ref, truth, mask, out)
 
 
 if __name__ == "__main__":
