@@ -1,9 +1,9 @@
 """The restyling model (not the paper's): transfers the reference's style and keeps the content's action.
 
     python train.py --config configs/disentangle.py --config.data_dir=../shared/data/xia   # Xia, both branches
-    python train.py --config configs/disentangle.py:synthetic                             # synthetic, stylizer only
-    python train.py --config configs/disentangle.py:unpaired                              # synthetic, no pair loss
-    python train.py --config configs/disentangle.py:bound                                 # synthetic supervised bound
+    python train.py --config configs/disentangle.py:synthetic                             # synthetic, stylizer only, 3000 steps
+    python train.py --config configs/disentangle.py:unpaired                              # synthetic, per-joint code, no pair loss
+    python train.py --config configs/disentangle.py:bound                                 # synthetic supervised bound, 3000 steps
 
 Default workdirs: runs/disentangle[-<arg>]. Then: python eval.py --ckpt runs/disentangle
 
@@ -23,13 +23,22 @@ What it changes against the paper's model (configs/xia.py, configs/ablation.py:f
   loss.style_swap         a same-style window of another action must rebuild the content as well as
                           its own code does (the code may not carry the action);
   loss.file_units         position errors weighed as in file units (the root's drift counts fully);
-  model.style_pool        "prototype" with loss.style_class (Xia only): the style code is a learned
-                          code per style, mixed by a linear style classifier's probabilities on the
-                          reference's pooled style features, so it holds what tells the styles apart
-                          and none of the reference's action or posture (on Xia it raised transfer
-                          CRA and SRA; on synthetic data it cost SRA, so the synthetic variants keep
-                          the per-joint code; RESULTS.md). With it, loss.style_cycle and
+  model.style_pool        "prototype" with loss.style_class (Xia and synthetic; :unpaired keeps the
+                          per-joint code): the style code is a learned code per style, mixed by a
+                          linear style classifier's probabilities on the reference's pooled style
+                          features, so it holds what tells the styles apart and none of the
+                          reference's action or posture (on Xia it raised transfer CRA and SRA; on
+                          synthetic data, with the two settings below, it beat the per-joint code on
+                          SRA and on the error; RESULTS.md). With it, loss.style_cycle and
                           loss.style_swap are off: one code per style leaves them nothing to teach.
+  loss.teacher_code       (synthetic) 1: the injector and the code table train on the reference's own
+                          label row, as the bound does; the classifier learns from loss.style_class
+                          alone, and transfers use its mixture (on Xia it cost SRA; RESULTS.md).
+  model.path_transform    (synthetic and the bound) the content's path on the ground is turned and
+                          stretched about its first frame by a learned 2x2 map per window before the
+                          change is added, as a style's pace and the turn of its hips at the placing
+                          frame act on the whole path (the bound's error 1.41 -> 1.23 at step 3000 by
+                          eval.py; the per-joint reference-driven model lost with it).
   model.latent_prior      "fitted" with loss.kl=1e-3 (Xia, the generator): sampling draws z from each
                           action's Gaussian fitted to the training windows' posteriors, and the weaker
                           KL term lets z carry the motion. With the paper's N(0, I) prior the generator
@@ -38,10 +47,7 @@ What it changes against the paper's model (configs/xia.py, configs/ablation.py:f
                           stylized generation then lost FID and accuracy (RESULTS.md).
 The bound (synthetic only) replaces the reference by a learned code per style label and trains on
 the exact pairs alone: how well content + target style label -> true rendering can be learned here.
-It also maps the content's root path (model.path_transform): the content's path on the ground is
-turned and stretched about its first frame by a learned 2x2 map per window before the change is
-added, as a style's pace and the turn of its hips at the placing frame act on the whole path (the
-bound's error 1.41 -> 1.23 at step 3000 by eval.py; the reference-driven models lost with it).
+The synthetic variants train 3000 steps (the quickstart's 750 stop far from where they settle).
 """
 
 import pathlib
@@ -60,12 +66,19 @@ PROTOTYPE = dict(model={**RESTYLE["model"], "style_pool": "prototype"},
 # The generator of the Xia restyling model: z drawn from each action's fitted posterior Gaussian.
 GENERATION = dict(model=dict(latent_prior="fitted"), loss=dict(kl=1e-3))
 XIA = {section: {**PROTOTYPE[section], **GENERATION[section]} for section in ("model", "loss")}
+# The synthetic restyling model: the prototype code with its injector and table trained on the
+# reference's label row (loss.teacher_code=1, as the bound trains), and the path map. On the synthetic
+# data this beat the per-joint code of RESTYLE at 3000 steps on the error and on SRA (RESULTS.md).
+SYNTHETIC = dict(model={**PROTOTYPE["model"], "path_transform": True},
+                 loss={**PROTOTYPE["loss"], "teacher_code": 1.0},
+                 train=dict(num_steps=3000))
 VARIANTS = {
     "xia": ("xia.py", XIA, True),
-    "synthetic": ("quickstart.py", RESTYLE, False),
+    "synthetic": ("quickstart.py", SYNTHETIC, False),
     "unpaired": ("quickstart.py", dict(model=RESTYLE["model"], loss={**RESTYLE["loss"], "pair": 0.0}), False),
     "bound": ("quickstart.py", dict(model={**RESTYLE["model"], "style_source": "label", "path_transform": True},
-                                    loss=dict(pair=1.0, style_con=0.0, file_units=1.0)), False),
+                                    loss=dict(pair=1.0, style_con=0.0, file_units=1.0),
+                                    train=dict(num_steps=3000)), False),
 }
 
 

@@ -42,13 +42,17 @@ def test_restyling_variants(variant, dataset, generator):
     assert (model.style_source == "label") == (variant == "bound")
     if variant == "bound":
         assert loss.style_con == loss.style_cycle == loss.style_swap == 0.0
-    # Only the Xia model mixes learned style prototypes (on synthetic data it cost SRA), and it trains
-    # without the style-cycle and swap terms; the synthetic restyling variants keep both.
-    assert (model.style_pool == "prototype") == (loss.style_class > 0) == (variant == "xia")
+    # The two restyling models mix learned style prototypes and train without the style-cycle and swap
+    # terms; the unpaired ablation keeps the per-joint code with both.
+    assert (model.style_pool == "prototype") == (loss.style_class > 0) == (variant in ("xia", "synthetic"))
     if variant in ("xia", "synthetic", "unpaired"):
-        assert (loss.style_cycle > 0) == (loss.style_swap > 0) == (variant != "xia")
-    # Only the bound maps the content's root path (the reference-driven models lost with it).
-    assert model.path_transform == (variant == "bound")
+        assert (loss.style_cycle > 0) == (loss.style_swap > 0) == (variant == "unpaired")
+    # Only the synthetic restyling model trains its injector on the label's row (on Xia it cost SRA).
+    assert (loss.teacher_code == 1.0) == (variant == "synthetic")
+    # The synthetic models that get a code per style map the content's root path; the Xia model does not.
+    assert model.path_transform == (variant in ("synthetic", "bound"))
+    # The synthetic restyling model and the bound train as long as their figures in RESULTS.md.
+    assert (config.train.num_steps == 3000) == (variant in ("synthetic", "bound"))
     # Only the Xia model trains the generator, and samples it from the fitted prior with the weaker KL term.
     assert (model.latent_prior == "fitted") == (config.loss.kl == 1e-3) == (variant == "xia")
 
