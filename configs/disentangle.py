@@ -47,7 +47,8 @@ What it changes against the paper's model (configs/xia.py, configs/ablation.py:f
                           stylized generation then lost FID and accuracy (RESULTS.md).
 The bound (synthetic only) replaces the reference by a learned code per style label and trains on
 the exact pairs alone: how well content + target style label -> true rendering can be learned here.
-The synthetic variants train 3000 steps (the quickstart's 750 stop far from where they settle).
+The synthetic restyling model and the bound train 3000 steps (at the quickstart's 750 both are far
+from where they settle); :unpaired keeps the 750.
 """
 
 import pathlib
