@@ -29,7 +29,7 @@ sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
 import numpy as np  # noqa: E402
 
 from jaxstyle import contacts, inference  # noqa: E402
-from prototype_codes import _classifier_predictions  # noqa: E402
+from prototype_codes import classifier_predictions  # noqa: E402
 
 
 def pairs_of(ds, pool, rng, count=300):
@@ -81,10 +81,10 @@ def skate(ds, windows, motion, content) -> float:
     return float(np.mean(values)) if values else float("nan")
 
 
-def by_classifier(run, ds, content, ref, truth, mask, out):
+def by_classifier(run, ds, content, ref, truth, mask, cf, out):
     """Prototype-code runs: the error where the classifier is right and wrong, and with the label rows."""
-    right = _classifier_predictions(run, ds, ref) == ds.style[ref]
-    named = run.denormalize(run.inject(ds.motion(content), run.label_codes(ds.style[ref]), ds.mask[content]))
+    right = classifier_predictions(run, ds, ref) == ds.style[ref]
+    named = run.denormalize(run.inject_features(cf, run.label_codes(ds.style[ref]), ds.mask[content]))
     print(f"  style classifier right for {right.mean():.1%} of the references")
     for name, result in (("classifier's code", out), ("reference's label row", named)):
         for part, sel in (("all", np.ones_like(right)), ("classifier right", right), ("classifier wrong", ~right)):
@@ -107,7 +107,8 @@ def main():
         content, ref, gt = pairs_of(ds, ds.train_indices if args.train else ds.val_indices,
                                     np.random.default_rng(0))
         code = run.style_code(ds.motion(ref), ds.mask[ref], ds.style[ref])
-        out = run.denormalize(run.inject(ds.motion(content), code, ds.mask[content]))
+        cf = run.content_features(ds.motion(content), ds.mask[content])
+        out = run.denormalize(run.inject_features(cf, code, ds.mask[content]))
         mask = ds.mask[content] & ds.mask[gt]
         truth = ds.windows[gt]
         windows = ds.windows[content]
@@ -117,7 +118,7 @@ def main():
         print(f"  foot skate (% height/s): content {skate(ds, windows, windows, content):.2f}, "
               f"result {skate(ds, windows, out, content):.2f}")
         if run.codes_per_style and not run.label_conditioned:
-            by_classifier(run, ds, content, ref, truth, mask, out)
+            by_classifier(run, ds, content, ref, truth, mask, cf, out)
 
 
 if __name__ == "__main__":

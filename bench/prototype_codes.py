@@ -41,7 +41,7 @@ from jaxstyle.training import state  # noqa: E402
 from restyle_judge import load_ckpt  # noqa: E402
 
 
-def _classifier_predictions(run, ds, windows: np.ndarray) -> np.ndarray:
+def classifier_predictions(run, ds, windows: np.ndarray) -> np.ndarray:
     """The prototype classifier's style for each window (argmax of its logits)."""
     model = state.merge(run.graphdefs["stylizer"], run.params["stylizer"])
     x, m = ds.normalize(ds.windows[windows]), ds.mask[windows]
@@ -58,7 +58,7 @@ def measure(ckpt: str, cfg, replication: int, evaluators_dir: str | None = None)
     if not protocol.has_named_row(run):
         return row
     val = ds.val_indices
-    predicted = dict(zip(val.tolist(), _classifier_predictions(run, ds, val).tolist()))
+    predicted = dict(zip(val.tolist(), classifier_predictions(run, ds, val).tolist()))
     _, refs, _ = protocol.transfer_pairs(ds, np.random.default_rng(1000 + replication), int(cfg.transfer_contents))
     row["classifier_val"] = float(np.mean([predicted[int(w)] == ds.style[w] for w in val]))
     row["classifier_refs"] = float(np.mean([predicted[int(w)] == ds.style[w] for w in refs]))
