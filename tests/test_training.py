@@ -24,7 +24,7 @@ from jaxstyle.training.checkpoint import Checkpoints
 from jaxstyle.training.feature_eval import feature_separation
 from jaxstyle.training.losses_config import LossConfig
 from jaxstyle.training.loop import chunk_length
-from jaxstyle.training.steps import make_train_chunk, make_train_step
+from jaxstyle.training.steps import _clip_each_module, make_optimizer, make_train_chunk, make_train_step
 from tiny import tiny_config
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
@@ -120,6 +120,31 @@ def test_batch_size_the_data_cannot_fill(cache, tmp_path):
     from jaxstyle.data import DataError
     with pytest.raises(DataError, match="multiple of 4"):
         train(tiny_config(cache, **{"train.batch_size": 6}), tmp_path)
+
+
+def test_module_clip_scope_clips_each_top_level_module_by_its_own_norm():
+    grads = {"extractor": {"w": np.full((4,), 1.5, np.float32), "b": np.zeros((2,), np.float32)},  # norm 3
+             "injector": {"w": np.full((1,), 0.5, np.float32)},  # norm 0.5
+             "table": np.full((2, 2), 1.0, np.float32)}  # norm 2
+
+    def norms(transform):
+        updates, _ = transform.update(grads, optax.EmptyState())
+        return {k: float(optax.tree.norm(v)) for k, v in updates.items()}
+
+    total = math.sqrt(9 + 0.25 + 4)
+    assert norms(optax.clip_by_global_norm(1.0)) == pytest.approx(
+        {"extractor": 3 / total, "injector": 0.5 / total, "table": 2 / total})
+    assert norms(_clip_each_module(1.0)) == pytest.approx({"extractor": 1.0, "injector": 0.5, "table": 1.0})
+    # every scope keeps one optimizer-state structure, so a run can resume with another
+    params = jax.tree.map(np.zeros_like, grads)
+    structures = {jax.tree.structure(make_optimizer(1e-3, 1.0, s).init(params)) for s in ("global", "module")}
+    assert len(structures) == 1
+
+
+def test_a_bad_clip_scope_is_refused_before_any_work(cache, tmp_path):
+    with pytest.raises(ValueError, match=r"train.clip_scope must be one of global, module, got 'layer'"):
+        train(tiny_config(cache, **{"train.clip_scope": "layer"}), tmp_path)
+    assert not (tmp_path / "config.json").exists()
 
 
 def _batch(seed=0, b=8, t=8):

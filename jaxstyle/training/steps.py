@@ -168,14 +168,43 @@ def generator_loss(graphdef: nnx.GraphDef, params: nnx.State, batch: Batch, key:
 LOSSES: dict[str, Callable] = {"generator": generator_loss, "stylizer": stylizer_loss}
 
 
-def make_optimizer(learning_rate: float, grad_clip: float) -> optax.GradientTransformation:
-    """Adam at a fixed learning rate (paper: 1e-3) after global-norm clipping (none when grad_clip <= 0).
+CLIP_SCOPES = ("global", "module")
 
-    The chain has the same state structure either way, so a run can be resumed
-    with clipping switched on or off.
+
+def make_optimizer(learning_rate: float, grad_clip: float, clip_scope: str = "global") -> optax.GradientTransformation:
+    """Adam at a fixed learning rate (paper: 1e-3) after norm clipping at `grad_clip` (none when <= 0).
+
+    `clip_scope` "global" clips the gradient of all parameters by its norm; "module" clips each
+    top-level module's gradient (the style extractor, the content extractor, the injector, the style
+    table, ...) by its own norm, so one module's large gradient does not shrink the others' steps.
+    The chain has the same state structure in every form, so a run can be resumed with clipping
+    switched on or off or its scope changed.
     """
-    clip = optax.clip_by_global_norm(grad_clip if grad_clip > 0 else float("inf"))
+    if clip_scope not in CLIP_SCOPES:
+        raise ValueError(f"train.clip_scope must be one of {', '.join(CLIP_SCOPES)}, got {clip_scope!r}")
+    max_norm = grad_clip if grad_clip > 0 else float("inf")
+    clip = optax.clip_by_global_norm(max_norm) if clip_scope == "global" else _clip_each_module(max_norm)
     return optax.chain(clip, optax.adam(learning_rate))
+
+
+def _clip_each_module(max_norm: float) -> optax.GradientTransformation:
+    """Norm clipping applied to each top-level entry of the gradient tree on its own."""
+    clip = optax.clip_by_global_norm(max_norm)
+
+    def update(updates, opt_state, params=None):
+        del params
+        leaves, treedef = jax.tree_util.tree_flatten_with_path(updates)
+        groups: dict[object, list[int]] = {}
+        for i, (path, _) in enumerate(leaves):
+            groups.setdefault(path[0] if path else None, []).append(i)
+        clipped = [leaf for _, leaf in leaves]
+        for members in groups.values():
+            parts, _ = clip.update([clipped[i] for i in members], optax.EmptyState())
+            for i, part in zip(members, parts):
+                clipped[i] = part
+        return jax.tree_util.tree_unflatten(treedef, clipped), opt_state
+
+    return optax.GradientTransformation(optax.init_empty_state, update)
 
 
 def make_train_step(branch: str, graphdef: nnx.GraphDef, tx: optax.GradientTransformation,
@@ -204,10 +233,10 @@ def make_train_step(branch: str, graphdef: nnx.GraphDef, tx: optax.GradientTrans
 
 @functools.lru_cache(maxsize=16)
 def train_chunk_for(graphdefs: tuple[tuple[str, nnx.GraphDef], ...], learning_rate: float, grad_clip: float,
-                    cfg: LossConfig, seed: int):
+                    clip_scope: str, cfg: LossConfig, seed: int):
     """(optimizer, jitted chunk) of the (branch, graphdef) pairs; cached, so runs of one config in a process
     compile once."""
-    tx = make_optimizer(learning_rate, grad_clip)
+    tx = make_optimizer(learning_rate, grad_clip, clip_scope)
     return tx, make_train_chunk(dict(graphdefs), tx, cfg, seed)
 
 
