@@ -96,6 +96,7 @@ def base_config() -> ml_collections.ConfigDict:
     c.train.stylizer = True      # train the stylizer branch
     c.train.batch_size = 20
     c.train.learning_rate = 1e-3
+    c.train.lr_decay = 0.0       # not in the paper: share of the last steps over which the rate falls to 0 (half cosine)
     c.train.grad_clip = 1.0      # global-norm clipping; 0 disables
     c.train.clip_scope = "global"  # "module" (not in the paper): each top-level module's gradient clipped on its own
     c.train.mirror = 0.0         # not in the paper: probability of mirroring a training window left-right

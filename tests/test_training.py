@@ -24,7 +24,8 @@ from jaxstyle.training.checkpoint import Checkpoints
 from jaxstyle.training.feature_eval import feature_separation
 from jaxstyle.training.losses_config import LossConfig
 from jaxstyle.training.loop import chunk_length
-from jaxstyle.training.steps import _clip_each_module, make_optimizer, make_train_chunk, make_train_step
+from jaxstyle.training.steps import (_clip_each_module, decay_window, make_optimizer, make_train_chunk,
+                                     make_train_step, rate_factor)
 from tiny import tiny_config
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
@@ -193,7 +194,9 @@ def test_sharded_step_equals_single_device_step(branch):
         np.testing.assert_allclose(m1[k], m2[k], rtol=1e-5, atol=1e-6)
 
 
-def test_a_chunk_of_steps_equals_the_single_steps_bit_for_bit():
+@pytest.mark.parametrize("decay", [None, (6, 8)])
+def test_a_chunk_of_steps_equals_the_single_steps_bit_for_bit(decay):
+    """With a decaying rate (train.lr_decay), steps 5, 6, 7 of the window (6, 8) take factors 1, 1, 0.5."""
     cfg = ModelConfig(frames=8, dim=16, depth=1, heads=2, latent_dim=8)
     tx = optax.adam(1e-3)
     loss_cfg = LossConfig()
@@ -204,13 +207,14 @@ def test_a_chunk_of_steps_equals_the_single_steps_bit_for_bit():
         step, opt_state = make_train_step(branch, graphdef, tx, loss_cfg), tx.init(params)
         for s, batch in enumerate(batches, start=5):
             key = jax.random.fold_in(state.branch_key(0, branch), s)
-            params, opt_state, metrics = step(params, opt_state, batch, key)
+            scale = None if decay is None else jax.jit(rate_factor, static_argnums=1)(np.int32(s), decay)
+            params, opt_state, metrics = step(params, opt_state, batch, key, scale)
         singles[branch] = (jax.device_get(params), jax.device_get(metrics))
     graphdefs, train_state = {}, {}
     for branch in state.BRANCHES:
         graphdefs[branch], params = state.create(branch, cfg, 0)
         train_state[branch] = {"params": params, "opt_state": tx.init(params)}
-    chunk = make_train_chunk(graphdefs, tx, loss_cfg, seed=0)
+    chunk = make_train_chunk(graphdefs, tx, loss_cfg, seed=0, decay=decay)
     stacked = jax.tree.map(lambda *x: np.stack(x), *batches)
     train_state, metrics = chunk(train_state, stacked, np.arange(5, 8, dtype=np.int32))
     for branch, (params, last) in singles.items():
@@ -219,6 +223,16 @@ def test_a_chunk_of_steps_equals_the_single_steps_bit_for_bit():
         for term, value in last.items():
             assert np.asarray(metrics[branch][term]).shape == (3,)
             np.testing.assert_array_equal(np.asarray(metrics[branch][term])[-1], value)
+
+
+def test_the_rate_decays_over_the_last_share_of_the_steps_along_a_half_cosine():
+    assert decay_window(6000, 0.0) is None  # the paper's fixed rate
+    assert decay_window(6000, 0.5) == (3000, 6000)
+    assert decay_window(6000, 1.0) == (0, 6000)
+    factors = [float(rate_factor(np.int32(s), (3000, 6000))) for s in (0, 2999, 3000, 4500, 6000)]
+    assert factors == pytest.approx([1.0, 1.0, 1.0, 0.5, 0.0], abs=1e-6)
+    with pytest.raises(ValueError, match=r"train.lr_decay .* from 0 to 1; got 1.5"):
+        decay_window(6000, 1.5)
 
 
 def test_chunk_length_divides_every_interval_and_the_start():

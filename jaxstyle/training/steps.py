@@ -209,7 +209,9 @@ def _clip_each_module(max_norm: float) -> optax.GradientTransformation:
 
 def make_train_step(branch: str, graphdef: nnx.GraphDef, tx: optax.GradientTransformation,
                     cfg: LossConfig, jit: bool = True, compute_dtype=None):
-    """The jitted train step of `branch` ("generator" or "stylizer").
+    """The jitted train step of `branch` ("generator" or "stylizer"):
+    (params, opt_state, batch, key[, lr_scale]) -> (params, opt_state, metrics), where `lr_scale` (a
+    scalar, train.lr_decay's factor of the step) scales the learning rate.
 
     With `compute_dtype` (e.g. bfloat16) the loss runs on parameters and motion cast to it, while the
     parameters, gradients and optimizer state stay float32 (mixed precision); None computes in float32.
@@ -222,9 +224,11 @@ def make_train_step(branch: str, graphdef: nnx.GraphDef, tx: optax.GradientTrans
             batch = {**batch, "motion": batch["motion"].astype(compute_dtype)}
         return loss_fn(graphdef, params, batch, key, cfg)
 
-    def step(params, opt_state, batch, key):
+    def step(params, opt_state, batch, key, lr_scale=None):
         (loss, terms), grads = jax.value_and_grad(lambda p: loss_of(p, batch, key), has_aux=True)(params)
         updates, opt_state = tx.update(grads, opt_state, params)
+        if lr_scale is not None:  # Adam's update is linear in its rate, so this scales the rate
+            updates = jax.tree.map(lambda u: u * lr_scale, updates)
         params = optax.apply_updates(params, updates)
         return params, opt_state, {**terms, "loss": loss, "grad_norm": optax.tree.norm(grads)}
 
@@ -233,32 +237,51 @@ def make_train_step(branch: str, graphdef: nnx.GraphDef, tx: optax.GradientTrans
 
 @functools.lru_cache(maxsize=16)
 def train_chunk_for(graphdefs: tuple[tuple[str, nnx.GraphDef], ...], learning_rate: float, grad_clip: float,
-                    clip_scope: str, cfg: LossConfig, seed: int):
+                    clip_scope: str, cfg: LossConfig, seed: int, decay: tuple[int, int] | None = None):
     """(optimizer, jitted chunk) of the (branch, graphdef) pairs; cached, so runs of one config in a process
     compile once."""
     tx = make_optimizer(learning_rate, grad_clip, clip_scope)
-    return tx, make_train_chunk(dict(graphdefs), tx, cfg, seed)
+    return tx, make_train_chunk(dict(graphdefs), tx, cfg, seed, decay)
+
+
+def decay_window(num_steps: int, share: float) -> tuple[int, int] | None:
+    """(first, end) steps of the rate's decay over the last `share` of `num_steps` (train.lr_decay);
+    None for a fixed rate (share 0, the paper's)."""
+    if not 0.0 <= share <= 1.0:
+        raise ValueError(f"train.lr_decay is the share of the steps over which the rate decays, from 0 to 1; "
+                         f"got {share}")
+    length = int(round(share * num_steps))
+    return (num_steps - length, num_steps) if length > 0 else None
+
+
+def rate_factor(step: jax.Array, decay: tuple[int, int]) -> jax.Array:
+    """The learning rate's factor at `step`: 1 before the window, then a half cosine down towards 0."""
+    first, end = decay
+    progress = jnp.clip((step - first) / (end - first), 0.0, 1.0)
+    return 0.5 * (1.0 + jnp.cos(jnp.pi * progress))
 
 
 def make_train_chunk(graphdefs: dict[str, nnx.GraphDef], tx: optax.GradientTransformation, cfg: LossConfig,
-                     seed: int):
+                     seed: int, decay: tuple[int, int] | None = None):
     """One jitted call running consecutive train steps of every branch: (state, batches, steps) -> (state, metrics).
 
     ``state`` is {branch: {"params", "opt_state"}} (donated); ``batches`` a batch
     whose arrays have a leading chunk axis [K, B, ...]; ``steps`` [K] the step
     numbers. Step s of a branch uses the key fold_in(branch_key(seed, branch), s),
     so a chunk computes exactly what K single steps would. ``metrics`` are
-    {branch: {term: [K]}}, left on the device.
+    {branch: {term: [K]}}, left on the device. With ``decay`` (``decay_window``) the rate of step s
+    is scaled by ``rate_factor(s, decay)``; without it the steps are the fixed-rate ones.
     """
     singles = {b: make_train_step(b, graphdef, tx, cfg, jit=False) for b, graphdef in graphdefs.items()}
 
     def one_step(train_state, xs):
         batch, step = xs
         new, metrics = {}, {}
+        scale = None if decay is None else rate_factor(step, decay)
         for branch, single in singles.items():
             key = jax.random.fold_in(state.branch_key(seed, branch), step)
             params, opt_state, metrics[branch] = single(train_state[branch]["params"],
-                                                        train_state[branch]["opt_state"], batch, key)
+                                                        train_state[branch]["opt_state"], batch, key, scale)
             new[branch] = {"params": params, "opt_state": opt_state}
         return new, metrics
 
