@@ -1,7 +1,7 @@
 """The restyling model (not the paper's): transfers the reference's style and keeps the content's action.
 
     python train.py --config configs/disentangle.py --config.data_dir=../shared/data/xia   # Xia, both branches
-    python train.py --config configs/disentangle.py:synthetic                             # synthetic, stylizer only, 3000 steps
+    python train.py --config configs/disentangle.py:synthetic                             # synthetic, stylizer only, 6000 steps
     python train.py --config configs/disentangle.py:unpaired                              # synthetic, per-joint code, no pair loss
     python train.py --config configs/disentangle.py:bound                                 # synthetic supervised bound, 3000 steps
 
@@ -47,8 +47,9 @@ What it changes against the paper's model (configs/xia.py, configs/ablation.py:f
                           stylized generation then lost FID and accuracy (RESULTS.md).
 The bound (synthetic only) replaces the reference by a learned code per style label and trains on
 the exact pairs alone: how well content + target style label -> true rendering can be learned here.
-The synthetic restyling model and the bound train 3000 steps (at the quickstart's 750 both are far
-from where they settle); :unpaired keeps the 750.
+The synthetic restyling model trains 6000 steps and the bound 3000 (at the quickstart's 750 both are
+far from where they settle; the bound gains nothing past 3000, the restyling model does: at 6000 it
+meets the synthetic targets of RESULTS.md); :unpaired keeps the 750.
 """
 
 import pathlib
@@ -69,10 +70,11 @@ GENERATION = dict(model=dict(latent_prior="fitted"), loss=dict(kl=1e-3))
 XIA = {section: {**PROTOTYPE[section], **GENERATION[section]} for section in ("model", "loss")}
 # The synthetic restyling model: the prototype code with its injector and table trained on the
 # reference's label row (loss.teacher_code=1, as the bound trains), and the path map. On the synthetic
-# data this beat the per-joint code of RESTYLE at 3000 steps on the error and on SRA (RESULTS.md).
+# data this beat the per-joint code of RESTYLE at 3000 steps on the error and on SRA, and trained to 6000
+# steps it comes within half of doing nothing at SRA 67 % (RESULTS.md).
 SYNTHETIC = dict(model={**PROTOTYPE["model"], "path_transform": True},
                  loss={**PROTOTYPE["loss"], "teacher_code": 1.0},
-                 train=dict(num_steps=3000))
+                 train=dict(num_steps=6000))
 VARIANTS = {
     "xia": ("xia.py", XIA, True),
     "synthetic": ("quickstart.py", SYNTHETIC, False),

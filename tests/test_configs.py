@@ -52,7 +52,8 @@ def test_restyling_variants(variant, dataset, generator):
     # The synthetic models that get a code per style map the content's root path; the Xia model does not.
     assert model.path_transform == (variant in ("synthetic", "bound"))
     # The synthetic restyling model and the bound train as long as their figures in RESULTS.md.
-    assert (config.train.num_steps == 3000) == (variant in ("synthetic", "bound"))
+    assert config.train.num_steps == {"synthetic": 6000, "bound": 3000}.get(variant, config.train.num_steps)
+    assert (config.train.num_steps >= 3000) == (variant in ("synthetic", "bound"))
     # Only the Xia model trains the generator, and samples it from the fitted prior with the weaker KL term.
     assert (model.latent_prior == "fitted") == (config.loss.kl == 1e-3) == (variant == "xia")
 
