@@ -172,7 +172,8 @@ CLIP_SCOPES = ("global", "module")
 
 
 def make_optimizer(learning_rate: float, grad_clip: float, clip_scope: str = "global") -> optax.GradientTransformation:
-    """Adam at a fixed learning rate (paper: 1e-3) after norm clipping at `grad_clip` (none when <= 0).
+    """Adam at a fixed learning rate (paper: 1e-3) after norm clipping at `grad_clip` (none when <= 0);
+    train.lr_decay scales the rate step by step in the train chunk (``rate_factor``), not here.
 
     `clip_scope` "global" clips the gradient of all parameters by its norm; "module" clips each
     top-level module's gradient (the style extractor, the content extractor, the injector, the style
