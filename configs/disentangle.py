@@ -49,7 +49,7 @@ The bound (synthetic only) replaces the reference by a learned code per style la
 the exact pairs alone: how well content + target style label -> true rendering can be learned here.
 The synthetic restyling model trains 6000 steps and the bound 3000 (at the quickstart's 750 both are
 far from where they settle; the bound gains nothing past 3000, the restyling model does: at 6000 it
-meets the synthetic targets of RESULTS.md); :unpaired keeps the 750.
+meets the synthetic targets of RESULTS.md in two of three seeds); :unpaired keeps the 750.
 """
 
 import pathlib
@@ -71,7 +71,7 @@ XIA = {section: {**PROTOTYPE[section], **GENERATION[section]} for section in ("m
 # The synthetic restyling model: the prototype code with its injector and table trained on the
 # reference's label row (loss.teacher_code=1, as the bound trains), and the path map. On the synthetic
 # data this beat the per-joint code of RESTYLE at 3000 steps on the error and on SRA, and trained to 6000
-# steps it comes within half of doing nothing at SRA 67 % (RESULTS.md).
+# steps it comes within half of doing nothing at SRA 67 % in two of three seeds (RESULTS.md).
 SYNTHETIC = dict(model={**PROTOTYPE["model"], "path_transform": True},
                  loss={**PROTOTYPE["loss"], "teacher_code": 1.0},
                  train=dict(num_steps=6000))
