@@ -132,7 +132,7 @@ def _setup(config: ml_collections.ConfigDict, workdir: pathlib.Path) -> _Session
     augment.mirror_flags(int(config.seed), 0, 1, mirror_p)  # rejects a bad probability before any work
     ModelConfig.from_config(config)  # rejects bad sizes before any data work
     make_optimizer(float(tc.learning_rate), float(tc.grad_clip), str(tc.clip_scope))  # and a bad clip scope
-    decay_window(int(tc.num_steps), float(tc.lr_decay))  # and a bad decay share
+    decay = decay_window(int(tc.num_steps), float(tc.lr_decay))  # and a bad decay share
     ds = load_data(config)
     loss_cfg = LossConfig.from_config(config, ds.std, ds.mean)
     model_cfg = run_files.model_config(config, ds.actions, ds.styles)
@@ -150,8 +150,7 @@ def _setup(config: ml_collections.ConfigDict, workdir: pathlib.Path) -> _Session
         graphdefs[branch], params = state.create(branch, model_cfg, int(config.seed))
         train_state[branch] = {"params": params}
     tx, chunk = train_chunk_for(tuple(graphdefs.items()), float(tc.learning_rate), float(tc.grad_clip),
-                                str(tc.clip_scope), loss_cfg, int(config.seed),
-                                decay_window(int(tc.num_steps), float(tc.lr_decay)))
+                                str(tc.clip_scope), loss_cfg, int(config.seed), decay)
     for branch in branches:
         train_state[branch]["opt_state"] = tx.init(train_state[branch]["params"])
     ckpt = Checkpoints(workdir, keep=int(tc.keep_checkpoints))
