@@ -2,6 +2,7 @@
 
     python bench/gt_error_parts.py --ckpt runs/disentangle-synthetic [--ckpt runs/ablation-full] [--train]
     python bench/gt_error_parts.py --ckpt runs/bound-6000 --step 1000 --step 3000 --step 6000   # a learning curve
+    python bench/gt_error_parts.py --ckpt RUN --weights average --weights last   # a train.ema run, both weights
 
 For 300 validation windows (or training windows with --train; seed 0), each
 restyled with a reference of another content in a random other style, the
@@ -98,9 +99,12 @@ def main():
     parser.add_argument("--train", action="store_true", help="use training windows instead of validation")
     parser.add_argument("--step", action="append", type=int,
                         help="checkpoint step to measure (repeatable; default: each run's latest)")
+    parser.add_argument("--weights", action="append", choices=inference.WEIGHTS,
+                        help="the running average (train.ema) or the step's own weights (repeatable; default average)")
     args = parser.parse_args()
-    for ckpt, step in ((c, s) for c in args.ckpt for s in (args.step or [None])):
-        run = inference.load_run(ckpt, step)
+    for ckpt, step, weights in ((c, s, w) for c in args.ckpt for s in (args.step or [None])
+                                for w in (args.weights or ["average"])):
+        run = inference.load_run(ckpt, step, weights)
         ds = inference.load_dataset(run)
         if ds.spec.dataset != "synthetic":
             sys.exit(f"{ckpt}: ground truth exists only for synthetic runs")
@@ -112,7 +116,7 @@ def main():
         mask = ds.mask[content] & ds.mask[gt]
         truth = ds.windows[gt]
         windows = ds.windows[content]
-        print(f"{ckpt} (step {run.step}): transfer {error_parts(out, truth, mask)}; "
+        print(f"{ckpt} (step {run.step}, {run.weights} weights): transfer {error_parts(out, truth, mask)}; "
               f"content unchanged {error_parts(windows, truth, mask)}")
         travel_by_action(ds, content, windows, truth, out, ds.mask[content].sum(1), ds.mask[gt].sum(1))
         print(f"  foot skate (% height/s): content {skate(ds, windows, windows, content):.2f}, "

@@ -97,6 +97,7 @@ def base_config() -> ml_collections.ConfigDict:
     c.train.batch_size = 20
     c.train.learning_rate = 1e-3
     c.train.lr_decay = 0.0       # not in the paper: share of the last steps over which the rate falls to 0 (half cosine)
+    c.train.ema = 0.0            # not in the paper: decay per step of a running average of the weights, which the run is used with (0: off)
     c.train.grad_clip = 1.0      # global-norm clipping; 0 disables
     c.train.clip_scope = "global"  # "module" (not in the paper): each top-level module's gradient clipped on its own
     c.train.mirror = 0.0         # not in the paper: probability of mirroring a training window left-right

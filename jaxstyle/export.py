@@ -79,6 +79,7 @@ def card(run, workdir: pathlib.Path, params: dict[str, np.ndarray], note: str) -
         "project_version": project_version(),
         "source_run": os.fspath(workdir),
         "step": run.step,
+        "weights": run.weights,  # "average": the run's running average of the weights (train.ema)
         "config_changes_from_defaults": config_differences(base_config(), run.config),
         "validation": validation_figures(workdir, run.step),
         "parameters": {"count": int(sum(a.size for a in params.values())),

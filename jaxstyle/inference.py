@@ -40,6 +40,7 @@ class Run:
     step: int
     graphdefs: dict[str, nnx.GraphDef]
     params: dict[str, nnx.State]
+    weights: str = "last"  # "average": the running average of the weights (train.ema); "last": the step's own
 
     @property
     def styles(self) -> list[str]:
@@ -240,12 +241,21 @@ def _abstract_branches(config: ml_collections.ConfigDict, info: dict[str, Any], 
     return graphdefs, abstracts
 
 
-def load_run(workdir: str | pathlib.Path, step: int | None = None) -> Run:
-    """The run in `workdir` at its latest checkpoint (or `step`); RunError with the reason otherwise."""
+WEIGHTS = ("average", "last")
+
+
+def load_run(workdir: str | pathlib.Path, step: int | None = None, weights: str = "average") -> Run:
+    """The run in `workdir` at its latest checkpoint (or `step`); RunError with the reason otherwise.
+
+    `weights` "average" takes the running average of the weights where the run kept one (train.ema),
+    else the step's own; "last" always the step's own.
+    """
     from jaxstyle.training.checkpoint import Checkpoints  # orbax: only runs read from checkpoints need it
     from jaxstyle.training.steps import make_optimizer
 
     workdir = pathlib.Path(workdir)
+    if weights not in WEIGHTS:
+        raise RunError(f"weights must be one of {', '.join(WEIGHTS)}, got {weights!r}")
     if not workdir.is_dir():
         raise RunError(f"{workdir}: no such directory; pass the --workdir of a training run")
     ckpt_dir = workdir / "checkpoints"
@@ -259,9 +269,6 @@ def load_run(workdir: str | pathlib.Path, step: int | None = None) -> Run:
         tx = make_optimizer(float(config.train.learning_rate), float(config.train.grad_clip))
     except (AttributeError, KeyError, ValueError, TypeError) as e:
         raise RunError(f"{workdir / 'config.json'}: not a config this version can read ({e})") from None
-    target = {"step": np.asarray(0, np.int64)}
-    for branch, abstract in abstracts.items():
-        target[branch] = {"params": abstract, "opt_state": jax.eval_shape(tx.init, abstract)}
     ckpt = Checkpoints(workdir, read_only=True)
     try:
         if step is not None and step not in ckpt.all_steps():
@@ -271,15 +278,28 @@ def load_run(workdir: str | pathlib.Path, step: int | None = None) -> Run:
         if step is None:
             raise RunError(f"{workdir}: holds no finished checkpoint")
         try:
+            target = _restore_target(ckpt.entries(step), abstracts, tx)
             restored = ckpt.restore(step, target)
         except Exception as e:  # orbax raises several types for a tree that does not fit
             raise RunError(f"{ckpt_dir / str(step)}: the checkpoint does not match its config.json "
                            f"({type(e).__name__}: {str(e)[:200]})") from None
     finally:
         ckpt.close()
-    params = {b: restored[b]["params"] for b in abstracts}
+    average = weights == "average" and all("ema" in restored[b] for b in abstracts)
+    params = {b: restored[b]["ema" if average else "params"] for b in abstracts}
     return Run(workdir=workdir, config=config, info=info, step=int(restored["step"]),
-               graphdefs=graphdefs, params=params)
+               graphdefs=graphdefs, params=params, weights="average" if average else "last")
+
+
+def _restore_target(saved: dict[str, set[str]], abstracts: dict[str, nnx.State], tx) -> dict[str, Any]:
+    """The tree a checkpoint with the entries `saved` restores into: parameters, optimizer state and,
+    where the checkpoint holds it, the running average of the weights."""
+    target: dict[str, Any] = {"step": np.asarray(0, np.int64)}
+    for branch, abstract in abstracts.items():
+        target[branch] = {"params": abstract, "opt_state": jax.eval_shape(tx.init, abstract)}
+        if "ema" in saved.get(branch, ()):
+            target[branch]["ema"] = abstract
+    return target
 
 
 # -- the bundled model ---------------------------------------------------------------

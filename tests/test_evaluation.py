@@ -642,12 +642,14 @@ def test_a_prototype_run_also_gets_the_style_named_row(evaluated, tiny_run, tmp_
         assert again["transfer"]["named"][metric] == results["transfer"]["named"][metric]
 
 
-def test_the_default_strength_keeps_the_settings_key_of_earlier_metrics():
+def test_the_default_strength_and_weights_keep_the_settings_key_of_earlier_metrics():
     cfg = eval_config_lib.eval_config()
     before = json.loads(cfg.to_json_best_effort())
-    del before["strength"]  # the settings as they were before the strength existed
+    del before["strength"], before["weights"]  # the settings as they were before these existed
     assert runner.eval_settings_key(cfg) == cache_lib.key_of(before)
     cfg.strength = 1.25
+    assert runner.eval_settings_key(cfg) != cache_lib.key_of(before)
+    cfg.strength, cfg.weights = 1.0, "last"
     assert runner.eval_settings_key(cfg) != cache_lib.key_of(before)
 
 

@@ -24,8 +24,8 @@ from jaxstyle.training.checkpoint import Checkpoints
 from jaxstyle.training.feature_eval import feature_separation
 from jaxstyle.training.losses_config import LossConfig
 from jaxstyle.training.loop import chunk_length
-from jaxstyle.training.steps import (_clip_each_module, decay_window, make_optimizer, make_train_chunk,
-                                     make_train_step, rate_factor)
+from jaxstyle.training.steps import (_clip_each_module, check_ema, decay_window, ema_weight, make_optimizer,
+                                     make_train_chunk, make_train_step, rate_factor, start_average)
 from tiny import tiny_config
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
@@ -223,6 +223,74 @@ def test_a_chunk_of_steps_equals_the_single_steps_bit_for_bit(decay):
         for term, value in last.items():
             assert np.asarray(metrics[branch][term]).shape == (3,)
             np.testing.assert_array_equal(np.asarray(metrics[branch][term])[-1], value)
+
+
+def test_the_running_average_follows_the_steps_and_changes_none_of_them():
+    """train.ema 0.45 over steps 5, 6, 7: the old average keeps 6/15, 7/16 and then 0.45 of its weight."""
+    cfg = ModelConfig(frames=8, dim=16, depth=1, heads=2, latent_dim=8)
+    tx, loss_cfg = optax.adam(1e-3), LossConfig()
+    stacked = jax.tree.map(lambda *x: np.stack(x), *[_batch(seed) for seed in range(3)])
+    steps = np.arange(5, 8, dtype=np.int32)
+    graphdefs, plain, averaged = {}, {}, {}
+    for branch in state.BRANCHES:
+        graphdefs[branch], params = state.create(branch, cfg, 0)
+        plain[branch] = {"params": params, "opt_state": tx.init(params)}
+        params = state.create(branch, cfg, 0)[1]  # fresh buffers: the chunks donate their state
+        averaged[branch] = {"params": params, "opt_state": tx.init(params), "ema": start_average(params)}
+    start = jax.device_get({b: averaged[b]["params"] for b in state.BRANCHES})
+    one_step = make_train_chunk(graphdefs, tx, loss_cfg, seed=0)
+    expected, keeps = start, (6 / 15, 7 / 16, 0.45)
+    for i, keep in enumerate(keeps):  # the average worked out by hand from the weights of each step
+        plain, _ = one_step(plain, jax.tree.map(lambda a: a[i:i + 1], stacked), steps[i:i + 1])
+        now = jax.device_get({b: plain[b]["params"] for b in state.BRANCHES})
+        expected = jax.tree.map(lambda a, p: keep * a + (1 - keep) * p, expected, now)
+    averaged, _ = make_train_chunk(graphdefs, tx, loss_cfg, seed=0, ema=0.45)(averaged, stacked, steps)
+    for branch in state.BRANCHES:
+        got = jax.device_get(averaged[branch])
+        for a, b in zip(jax.tree.leaves(now[branch]), jax.tree.leaves(got["params"])):
+            np.testing.assert_array_equal(a, b)  # the steps are the ones without an average
+        for a, b in zip(jax.tree.leaves(expected[branch]), jax.tree.leaves(got["ema"])):
+            np.testing.assert_allclose(b, a, rtol=1e-5, atol=1e-7)
+        assert any(not np.array_equal(a, b) for a, b in zip(jax.tree.leaves(got["ema"]),
+                                                            jax.tree.leaves(got["params"])))
+
+
+def test_the_average_keeps_train_ema_of_itself_once_past_the_first_steps():
+    assert float(ema_weight(np.float32(0), 0.999)) == pytest.approx(0.1)
+    assert float(ema_weight(np.float32(90), 0.999)) == pytest.approx(0.91)
+    assert float(ema_weight(np.float32(100_000), 0.999)) == pytest.approx(0.999)
+    assert check_ema(0.0) == 0.0
+    for bad in (1.0, -0.1):
+        with pytest.raises(ValueError, match=rf"train.ema is the running average's decay .*got {bad}"):
+            check_ema(bad)
+
+
+def test_a_bad_average_is_refused_before_any_work(cache, tmp_path):
+    with pytest.raises(ValueError, match=r"train.ema .* got 1.5"):
+        train(tiny_config(cache, **{"train.ema": 1.5}), tmp_path)
+    assert not (tmp_path / "config.json").exists()
+
+
+def test_an_average_switched_on_and_off_while_resuming_leaves_the_steps_alone(tiny_run, tmp_path):
+    """Steps 0-1 without train.ema, 2-3 with it (it starts from the step-2 weights), 4-5 without."""
+    from jaxstyle.training.run_files import RunError
+    train(tiny_config(tiny_run.cache, **{"train.num_steps": 2}), tmp_path)
+    train(tiny_config(tiny_run.cache, **{"train.ema": 0.5}), tmp_path)
+    assert Checkpoints(tmp_path, read_only=True).entries(4) == {b: {"params", "opt_state", "ema"}
+                                                                 for b in state.BRANCHES}
+    average, last = inference.load_run(tmp_path), inference.load_run(tmp_path, weights="last")
+    straight = inference.load_run(tiny_run.workdir)  # 4 steps without an average
+    assert (average.weights, last.weights, straight.weights) == ("average", "last", "last")
+    for branch in state.BRANCHES:
+        for a, b in zip(jax.tree.leaves(straight.params[branch]), jax.tree.leaves(last.params[branch])):
+            np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+        assert any(not np.array_equal(a, b) for a, b in zip(jax.tree.leaves(average.params[branch]),
+                                                            jax.tree.leaves(last.params[branch])))
+    train(tiny_config(tiny_run.cache, **{"train.num_steps": 6}), tmp_path)
+    assert Checkpoints(tmp_path, read_only=True).entries(6) == {b: {"params", "opt_state"} for b in state.BRANCHES}
+    assert inference.load_run(tmp_path).weights == "last"
+    with pytest.raises(RunError, match="weights must be one of average, last, got 'mean'"):
+        inference.load_run(tmp_path, weights="mean")
 
 
 def test_the_rate_decays_over_the_last_share_of_the_steps_along_a_half_cosine():

@@ -14,6 +14,7 @@ def eval_config() -> ml_collections.ConfigDict:
     c.multimodality_pairs = 20    # Action2Motion's S_l, per action
     c.transfer_contents = 256     # validation content windows per replication (each x every style)
     c.strength = 1.0              # transfer strength (transfer.stylize's): 1 is the paper's protocol
+    c.weights = "average"         # a run's running average of its weights (train.ema) where it kept one; "last": the step's own
     c.examples = 4                # stylized motions drawn in the report
     c.evaluators_dir = ""         # "" = <cache>/evaluators/<dataset>-<key>-<settings hash>
 

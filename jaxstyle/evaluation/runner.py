@@ -38,8 +38,9 @@ def _collect(per_rep: list[dict[str, dict[str, float]]]) -> dict[str, dict[str, 
 
 def eval_settings_key(cfg) -> str:
     settings = json.loads(cfg.to_json_best_effort())
-    if settings.get("strength") == 1.0:  # the default keeps the key it had before the setting existed
-        del settings["strength"]
+    for name, default in (("strength", 1.0), ("weights", "average")):
+        if settings.get(name) == default:  # the default keeps the key it had before the setting existed
+            del settings[name]
     return cache.key_of(settings)
 
 
@@ -61,7 +62,7 @@ def evaluate(ckpt: str | pathlib.Path, cfg, cache_dir: str | None = None, data_d
     protocol.strength(cfg)  # a bad setting ends here, before any evaluator is trained
     ckpt = pathlib.Path(ckpt)
     start = time.perf_counter()
-    run = inference.load_run(ckpt)
+    run = inference.load_run(ckpt, weights=cfg.weights)
     ds = inference.load_dataset(run, cache_dir, data_dir)
     if len(ds.val_indices) == 0:
         raise RunError(f"{ckpt}: the run's split has no validation windows; nothing to evaluate on")
@@ -74,7 +75,7 @@ def evaluate(ckpt: str | pathlib.Path, cfg, cache_dir: str | None = None, data_d
     t1 = time.perf_counter()
     gen_reps, tr_reps, gt_reps, confusion = _replications(ctx, n, progress)
     results: dict[str, Any] = {
-        "checkpoint": str(ckpt), "step": run.step, "dataset": ds.spec.dataset, "dataset_key": ds.key,
+        "checkpoint": str(ckpt), "step": run.step, "weights": run.weights, "dataset": ds.spec.dataset, "dataset_key": ds.key,
         "synthetic": ds.spec.dataset == "synthetic", "replications": n, "height": ds.height,
         "train_windows": int(len(ds.train_indices)), "val_windows": int(len(ds.val_indices)),
         "transfer_contents": int(cfg.transfer_contents), "strength": protocol.strength(cfg),

@@ -34,7 +34,8 @@ from jaxstyle.training.feature_eval import feature_separation
 from jaxstyle.training.logs import quiet_libraries
 from jaxstyle.training.losses_config import LossConfig
 from jaxstyle.training.metrics import MetricsWriter, format_terms, plot_loss_curves
-from jaxstyle.training.steps import cross_partner, decay_window, make_optimizer, train_chunk_for
+from jaxstyle.training.steps import (check_ema, cross_partner, decay_window, make_optimizer, start_average,
+                                     train_chunk_for)
 
 
 class TrainingError(RuntimeError):
@@ -133,6 +134,7 @@ def _setup(config: ml_collections.ConfigDict, workdir: pathlib.Path) -> _Session
     ModelConfig.from_config(config)  # rejects bad sizes before any data work
     make_optimizer(float(tc.learning_rate), float(tc.grad_clip), str(tc.clip_scope))  # and a bad clip scope
     decay = decay_window(int(tc.num_steps), float(tc.lr_decay))  # and a bad decay share
+    ema = check_ema(float(tc.ema))  # and a bad average
     ds = load_data(config)
     loss_cfg = LossConfig.from_config(config, ds.std, ds.mean)
     model_cfg = run_files.model_config(config, ds.actions, ds.styles)
@@ -150,9 +152,11 @@ def _setup(config: ml_collections.ConfigDict, workdir: pathlib.Path) -> _Session
         graphdefs[branch], params = state.create(branch, model_cfg, int(config.seed))
         train_state[branch] = {"params": params}
     tx, chunk = train_chunk_for(tuple(graphdefs.items()), float(tc.learning_rate), float(tc.grad_clip),
-                                str(tc.clip_scope), loss_cfg, int(config.seed), decay)
+                                str(tc.clip_scope), loss_cfg, int(config.seed), decay, ema)
     for branch in branches:
         train_state[branch]["opt_state"] = tx.init(train_state[branch]["params"])
+        if ema:
+            train_state[branch]["ema"] = start_average(train_state[branch]["params"])
     ckpt = Checkpoints(workdir, keep=int(tc.keep_checkpoints))
     start, train_state = _restore(ckpt, sharding.replicate(train_state, mesh), mesh)
     return _Session(
@@ -169,7 +173,7 @@ def _restore(ckpt: Checkpoints, train_state: dict[str, Any], mesh) -> tuple[int,
     latest = ckpt.latest_step()
     if latest is None:
         return 0, train_state
-    target = {"step": np.asarray(0, np.int64), **train_state}
+    target, started = _restore_target(ckpt, latest, train_state)
     try:
         restored = ckpt.restore(latest, target)
     except Exception as e:  # orbax raises many types for a mismatched tree
@@ -178,7 +182,31 @@ def _restore(ckpt: Checkpoints, train_state: dict[str, Any], mesh) -> tuple[int,
                             "config, or pass a new --workdir.") from None
     start = int(restored.pop("step"))
     logging.info("resumed from %s at step %d", ckpt.directory / str(latest), start)
+    for branch in train_state:
+        if branch in started:  # train.ema switched on while resuming: the average starts from these weights
+            restored[branch]["ema"] = start_average(restored[branch]["params"])
+        elif "ema" not in train_state[branch]:  # switched off: the saved average is left behind
+            restored[branch].pop("ema", None)
     return start, sharding.replicate(restored, mesh)
+
+
+def _restore_target(ckpt: Checkpoints, step: int, train_state: dict[str, Any]) -> tuple[dict[str, Any], list[str]]:
+    """The tree to restore the checkpoint of `step` into, with a running average ("ema") where the checkpoint
+    holds one, and the branches whose average this run starts (train.ema on, none saved)."""
+    try:
+        saved = ckpt.entries(step)
+    except Exception:  # no readable metadata: the restore below names the checkpoint and the cause
+        saved = {}
+    target, started = {"step": np.asarray(0, np.int64)}, []
+    for branch, entry in train_state.items():
+        core = {"params": entry["params"], "opt_state": entry["opt_state"]}
+        has_average = "ema" in saved.get(branch, ())
+        target[branch] = {**core, "ema": entry["params"]} if has_average else core
+        if "ema" in entry and not has_average:
+            started.append(branch)
+            logging.warning("%s/%d holds no running average of the %s's weights; train.ema starts it from "
+                            "the weights of that step", ckpt.directory, step, branch)
+    return target, started
 
 
 def chunk_length(tc: ml_collections.ConfigDict, start: int, evaluate: bool, most: int = STEPS_PER_CALL) -> int:
@@ -225,9 +253,16 @@ def _fit_latent_prior(s: _Session) -> None:
     """Before a checkpoint, the generator's prior fitted to the training windows (model.latent_prior="fitted")."""
     if "generator" not in s.branches or s.config.model.latent_prior != "fitted":
         return
-    g = s.train_state["generator"]
-    params = latent_prior.refit(s.graphdefs["generator"], g["params"], s.ds)
-    s.train_state["generator"] = {**g, "params": sharding.replicate(params, s.mesh)}
+    g = dict(s.train_state["generator"])
+    for weights in ("params", "ema"):  # the average's prior is fitted to what the average encodes
+        if weights in g:
+            g[weights] = sharding.replicate(latent_prior.refit(s.graphdefs["generator"], g[weights], s.ds), s.mesh)
+    s.train_state["generator"] = g
+
+
+def _used_weights(branch_state: dict[str, Any]):
+    """The weights a run is used with: the running average (train.ema) where there is one, else the last."""
+    return branch_state.get("ema", branch_state["params"])
 
 
 def _is_boundary(tc, done: int, num_steps: int, branches: list[str]) -> bool:
@@ -284,7 +319,7 @@ def _log(s: _Session, done: int, window: dict[str, list[np.ndarray]], timer: lis
 
 def _evaluate(s: _Session, done: int) -> None:
     """Feature separation of the stylizer on the validation split, logged and written."""
-    sep = feature_separation(s.graphdefs["stylizer"], s.train_state["stylizer"]["params"], s.ds)
+    sep = feature_separation(s.graphdefs["stylizer"], _used_weights(s.train_state["stylizer"]), s.ds)
     logging.info("step %d  validation nearest-class-mean accuracy: style features by style "
                  "%.3f, content features by action %.3f", done, sep["style_ncm"], sep["action_ncm"])
     s.writer.write(done, {f"eval/{k}": v for k, v in sep.items()})

@@ -238,11 +238,37 @@ def make_train_step(branch: str, graphdef: nnx.GraphDef, tx: optax.GradientTrans
 
 @functools.lru_cache(maxsize=16)
 def train_chunk_for(graphdefs: tuple[tuple[str, nnx.GraphDef], ...], learning_rate: float, grad_clip: float,
-                    clip_scope: str, cfg: LossConfig, seed: int, decay: tuple[int, int] | None = None):
+                    clip_scope: str, cfg: LossConfig, seed: int, decay: tuple[int, int] | None = None,
+                    ema: float = 0.0):
     """(optimizer, jitted chunk) of the (branch, graphdef) pairs; cached, so runs of one config in a process
     compile once."""
     tx = make_optimizer(learning_rate, grad_clip, clip_scope)
-    return tx, make_train_chunk(dict(graphdefs), tx, cfg, seed, decay)
+    return tx, make_train_chunk(dict(graphdefs), tx, cfg, seed, decay, ema)
+
+
+def check_ema(ema: float) -> float:
+    """train.ema, the running average's decay per step: 0 (off, the paper's) or in (0, 1)."""
+    if not 0.0 <= ema < 1.0:
+        raise ValueError(f"train.ema is the running average's decay per step, 0 (off) or between 0 and 1 "
+                         f"(e.g. 0.999); got {ema}")
+    return ema
+
+
+def ema_weight(step: jax.Array, ema: float) -> jax.Array:
+    """The share of the old average kept after `step`: train.ema, but (1 + step) / (10 + step) while that is
+    smaller, so the first steps' weights (the random start among them) soon leave the average."""
+    return jnp.minimum(ema, (1.0 + step) / (10.0 + step))
+
+
+def start_average(params: nnx.State) -> nnx.State:
+    """A running average that starts at `params` (a copy: the train chunk donates both buffers)."""
+    return jax.tree.map(jnp.copy, params)
+
+
+def averaged(average: nnx.State, params: nnx.State, step: jax.Array, ema: float) -> nnx.State:
+    """The running average of the weights after `step`, whose new weights are `params`."""
+    keep = ema_weight(step.astype(jnp.float32), ema)
+    return jax.tree.map(lambda a, p: keep * a + (1.0 - keep) * p, average, params)
 
 
 def decay_window(num_steps: int, share: float) -> tuple[int, int] | None:
@@ -263,7 +289,7 @@ def rate_factor(step: jax.Array, decay: tuple[int, int]) -> jax.Array:
 
 
 def make_train_chunk(graphdefs: dict[str, nnx.GraphDef], tx: optax.GradientTransformation, cfg: LossConfig,
-                     seed: int, decay: tuple[int, int] | None = None):
+                     seed: int, decay: tuple[int, int] | None = None, ema: float = 0.0):
     """One jitted call running consecutive train steps of every branch: (state, batches, steps) -> (state, metrics).
 
     ``state`` is {branch: {"params", "opt_state"}} (donated); ``batches`` a batch
@@ -271,7 +297,9 @@ def make_train_chunk(graphdefs: dict[str, nnx.GraphDef], tx: optax.GradientTrans
     numbers. Step s of a branch uses the key fold_in(branch_key(seed, branch), s),
     so a chunk computes exactly what K single steps would. ``metrics`` are
     {branch: {term: [K]}}, left on the device. With ``decay`` (``decay_window``) the rate of step s
-    is scaled by ``rate_factor(s, decay)``; without it the steps are the fixed-rate ones.
+    is scaled by ``rate_factor(s, decay)``; without it the steps are the fixed-rate ones. With ``ema``
+    (train.ema) each branch's state also holds "ema", the running average of its weights (``averaged``),
+    which the steps themselves never read.
     """
     singles = {b: make_train_step(b, graphdef, tx, cfg, jit=False) for b, graphdef in graphdefs.items()}
 
@@ -284,6 +312,8 @@ def make_train_chunk(graphdefs: dict[str, nnx.GraphDef], tx: optax.GradientTrans
             params, opt_state, metrics[branch] = single(train_state[branch]["params"],
                                                         train_state[branch]["opt_state"], batch, key, scale)
             new[branch] = {"params": params, "opt_state": opt_state}
+            if ema:
+                new[branch]["ema"] = averaged(train_state[branch]["ema"], params, step, ema)
         return new, metrics
 
     def chunk(train_state, batches, steps):
