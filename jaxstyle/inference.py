@@ -361,7 +361,7 @@ def load_pretrained(directory: str | pathlib.Path | None = None, branches: Seque
     params = {b: jax.tree_util.tree_map_with_path(functools.partial(_param, arrays, path, b), abstract)
               for b, abstract in abstracts.items()}
     return Run(workdir=directory, config=config, info=card["dataset"], step=int(card["step"]),
-               graphdefs=graphdefs, params=params)
+               graphdefs=graphdefs, params=params, weights=card.get("weights", "last"))
 
 
 def _param(arrays: dict[str, np.ndarray], source: pathlib.Path, branch: str, path, leaf) -> jax.Array:

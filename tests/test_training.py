@@ -286,6 +286,13 @@ def test_an_average_switched_on_and_off_while_resuming_leaves_the_steps_alone(ti
             np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
         assert any(not np.array_equal(a, b) for a, b in zip(jax.tree.leaves(average.params[branch]),
                                                             jax.tree.leaves(last.params[branch])))
+    from jaxstyle import export
+    export.export(tmp_path, tmp_path / "exported")  # the bundled-model form keeps what load_run used
+    bundled = inference.load_pretrained(tmp_path / "exported")
+    assert bundled.weights == "average"
+    for branch in state.BRANCHES:
+        for a, b in zip(jax.tree.leaves(average.params[branch]), jax.tree.leaves(bundled.params[branch])):
+            np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
     train(tiny_config(tiny_run.cache, **{"train.num_steps": 6}), tmp_path)
     assert Checkpoints(tmp_path, read_only=True).entries(6) == {b: {"params", "opt_state"} for b in state.BRANCHES}
     assert inference.load_run(tmp_path).weights == "last"

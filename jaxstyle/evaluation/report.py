@@ -210,7 +210,8 @@ def plot_confusion(matrix: np.ndarray, labels: list[str], title: str, path: path
 def markdown_report(results: dict[str, Any], images: dict[str, str]) -> str:
     """The report.md text."""
     ev = results["evaluators"]
-    lines = [f"# Evaluation of {results['checkpoint']} (step {results['step']})", ""]
+    weights = ", the running average of its weights" if results.get("weights") == "average" else ""
+    lines = [f"# Evaluation of {results['checkpoint']} (step {results['step']}{weights})", ""]
     if results.get("synthetic"):
         lines += ["**SYNTHETIC DATA**: this run was trained and evaluated on the embedded procedural dataset, "
                   "not on motion capture.", ""]
