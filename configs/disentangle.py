@@ -39,6 +39,10 @@ What it changes against the paper's model (configs/xia.py, configs/ablation.py:f
                           change is added, as a style's pace and the turn of its hips at the placing
                           frame act on the whole path (the bound's error 1.41 -> 1.23 at step 3000 by
                           eval.py; the per-joint reference-driven model lost with it).
+  train.ema               (synthetic) a running average of the weights (decay 0.999 per step), which the
+                          run is used with: at a fixed rate the last step's weights are one draw from a
+                          trajectory that still moves (one seed's error went 1.31 -> 1.45 in its last 500
+                          steps), while the average settles (RESULTS.md).
   model.latent_prior      "fitted" with loss.kl=1e-3 (Xia, the generator): sampling draws z from each
                           action's Gaussian fitted to the training windows' posteriors, and the weaker
                           KL term lets z carry the motion. With the paper's N(0, I) prior the generator
@@ -71,10 +75,12 @@ XIA = {section: {**PROTOTYPE[section], **GENERATION[section]} for section in ("m
 # The synthetic restyling model: the prototype code with its injector and table trained on the
 # reference's label row (loss.teacher_code=1, as the bound trains), and the path map. On the synthetic
 # data this beat the per-joint code of RESTYLE at 3000 steps on the error and on SRA, and trained to 6000
-# steps it comes within half of doing nothing at SRA 67 % in two of three seeds (RESULTS.md).
+# steps it comes within half of doing nothing at SRA 66 % in two of three seeds (RESULTS.md). It is used
+# with the running average of its weights (train.ema): the last step's own weights still move from
+# checkpoint to checkpoint, the average settles (over three seeds error 1.25 against 1.35).
 SYNTHETIC = dict(model={**PROTOTYPE["model"], "path_transform": True},
                  loss={**PROTOTYPE["loss"], "teacher_code": 1.0},
-                 train=dict(num_steps=6000))
+                 train=dict(num_steps=6000, ema=0.999))
 VARIANTS = {
     "xia": ("xia.py", XIA, True),
     "synthetic": ("quickstart.py", SYNTHETIC, False),

@@ -27,6 +27,8 @@ def test_paper_configs_keep_every_option_of_ours_off():
         assert config.data.representation == "local"
         assert model.style_pool == "joint" and not model.action_adversary and not model.path_transform
         assert model.latent_prior == "normal" and config.loss.kl == 1e-2
+        tc = config.train
+        assert (tc.ema, tc.lr_decay, tc.clip_scope, tc.mirror) == (0.0, 0.0, "global", 0.0)
 
 
 @pytest.mark.parametrize("variant,dataset,generator", [("xia", "xia", True), ("synthetic", "synthetic", False),
@@ -54,6 +56,8 @@ def test_restyling_variants(variant, dataset, generator):
     # The synthetic restyling model and the bound train as long as their figures in RESULTS.md.
     assert config.train.num_steps == {"synthetic": 6000, "bound": 3000}.get(variant, config.train.num_steps)
     assert (config.train.num_steps >= 3000) == (variant in ("synthetic", "bound"))
+    # Only the synthetic restyling model is used with the running average of its weights.
+    assert config.train.ema == (0.999 if variant == "synthetic" else 0.0)
     # Only the Xia model trains the generator, and samples it from the fitted prior with the weaker KL term.
     assert (model.latent_prior == "fitted") == (config.loss.kl == 1e-3) == (variant == "xia")
 
