@@ -54,7 +54,7 @@ the exact pairs alone: how well content + target style label -> true rendering c
 The synthetic restyling model trains 6000 steps and the bound 3000 (at the quickstart's 750 both are
 far from where they settle; the bound gains nothing past 3000, the restyling model does: at 6000 it
 meets the synthetic targets of RESULTS.md in two of three seeds with its last weights, and with the
-running average in seed 0, seed 2 missing SRA); :unpaired keeps the 750.
+running average in seeds 0 and 1, seed 2 missing SRA); :unpaired keeps the 750.
 """
 
 import pathlib
@@ -78,8 +78,8 @@ XIA = {section: {**PROTOTYPE[section], **GENERATION[section]} for section in ("m
 # data this beat the per-joint code of RESTYLE at 3000 steps on the error and on SRA, and trained to 6000
 # steps it comes within half of doing nothing at SRA 66 % in two of three seeds (RESULTS.md). It is used
 # with the running average of its weights (train.ema): the last step's own weights still move from
-# checkpoint to checkpoint, the average settles (seeds 0 and 2: error 1.27 and 1.23 against 1.29 and
-# 1.48 with the last weights; seed 1 not measured with it).
+# checkpoint to checkpoint, the average settles (seeds 0, 1 and 2: error 1.27, 1.24 and 1.23 against
+# 1.29, 1.28 and 1.48 with the last weights).
 SYNTHETIC = dict(model={**PROTOTYPE["model"], "path_transform": True},
                  loss={**PROTOTYPE["loss"], "teacher_code": 1.0},
                  train=dict(num_steps=6000, ema=0.999))
