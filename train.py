@@ -33,9 +33,12 @@ def main(argv):
     del argv
     from jaxstyle.cli_flags import config_value
     config = config_value(_CONFIG)
-    if config.distributed.enabled:
+    if config.distributed:
         from jaxstyle.training.distributed import initialize
-        initialize(config.distributed)
+        try:
+            initialize(config.distributed)
+        except ValueError as e:
+            sys.exit(f"error: {e}")
     from jaxstyle.data import DataError
     from jaxstyle.training import TrainingError, train
     from jaxstyle.training.run_files import RunError

@@ -6,6 +6,7 @@ Every field can be overridden on the command line, e.g.
 
 from __future__ import annotations
 
+import dataclasses
 import importlib.util
 import pathlib
 
@@ -35,11 +36,6 @@ def base_config() -> ml_collections.ConfigDict:
     c.data.fps = 30.0            # frames per second after resampling (Xia is 120)
     c.data.window = 32           # frames per training window
     c.data.stride = 4            # frames between window starts
-    c.data.floor = True          # lowest foot point of each clip at y = 0
-    c.data.origin = True         # root of the first frame at x = z = 0
-    c.data.facing = True         # first frame turned to face +z
-    c.data.placement = "window"  # "window": every window re-placed at its first frame; "clip": once per clip
-    c.data.representation = "local"  # model input: "local" (joints relative to the root, plus the root), "velocity" (the same, the root's x/z as steps) or "global"
     c.data.val_fraction = 0.15   # file-level validation share (paper: 85/15)
     c.data.split_seed = 0
     c.data.synthetic_contents = 6   # synthetic: contents per action, each rendered in 8 styles
@@ -65,7 +61,7 @@ def base_config() -> ml_collections.ConfigDict:
     c.model.path_transform = False  # with output_residual: the content's root ground path is turned and stretched
                                     # about its first frame by a learned 2x2 map per window before the change is added
     c.model.style_source = "reference"  # "label": a learned code per style label (the supervised bound)
-    c.model.style_pool = "joint"  # "global": one D-vector per reference (SF over frames and joints), decoded per joint;
+    c.model.style_pool = "joint"  # style code of a reference: "joint", the paper's per-joint mean of SF over frames;
                                   # "prototype": learned per-style codes mixed by a style classifier of the reference
 
     c.loss = ml_collections.ConfigDict()
@@ -78,15 +74,8 @@ def base_config() -> ml_collections.ConfigDict:
     c.loss.pair = 0.0            # not in the paper: restyled window vs the same content in the reference's style
     c.loss.style_cycle = 0.0     # not in the paper: style code of the restyled window vs the reference's code
     c.loss.file_units = 0.0      # not in the paper: 1 = stylizer position errors weighed as in file units
-    c.loss.foot_contact = 0.0    # not in the paper: restyled feet stay planted where the content's are
-    c.loss.style_consistency = 0.0  # not in the paper: two references of one style, other actions, give one result
-    c.loss.action_adversary = 0.0  # not in the paper: an action classifier on the style code (prototype: on its classifier's input), its gradient reversed
-    c.loss.style_adversary = 0.0  # not in the paper: a style classifier on the pooled content features, its gradient reversed
-    c.loss.action_confusion = 0.0  # not in the paper: the same classifier; the style extractor pushed towards its uniform answer
     c.loss.style_class = 0.0     # not in the paper: style classifier of model.style_pool="prototype" (cross-entropy)
     c.loss.teacher_code = 0.0    # not in the paper: share of the reference's label code in training's prototype code
-    c.loss.restyled_class = 0.0  # not in the paper: the prototype classifier also learns the reference's style from the restyled window
-    c.loss.root_path = 0.0       # not in the paper: weight of the root's summed-up path error (data.representation="velocity")
     c.loss.velocity = 1.0        # weight of the velocity term inside both reconstruction losses
     c.loss.gen_recon = 1.0       # generator reconstruction
     c.loss.kl = 1e-2             # generator KL weight
@@ -96,21 +85,67 @@ def base_config() -> ml_collections.ConfigDict:
     c.train.stylizer = True      # train the stylizer branch
     c.train.batch_size = 20
     c.train.learning_rate = 1e-3
-    c.train.lr_decay = 0.0       # not in the paper: share of the last steps over which the rate falls to 0 (half cosine)
     c.train.ema = 0.0            # not in the paper: decay per step of a running average of the weights, which the run is used with (0: off)
     c.train.grad_clip = 1.0      # global-norm clipping; 0 disables
-    c.train.clip_scope = "global"  # "module" (not in the paper): each top-level module's gradient clipped on its own
-    c.train.mirror = 0.0         # not in the paper: probability of mirroring a training window left-right
     c.train.num_steps = 3000
     c.train.log_every = 100
     c.train.eval_every = 500
     c.train.checkpoint_every = 500
     c.train.keep_checkpoints = 3
-    c.train.progress_bar = True  # shown only on a terminal and on process 0
 
-    c.distributed = ml_collections.ConfigDict()
-    c.distributed.enabled = False   # call jax.distributed.initialize before anything else
-    c.distributed.coordinator_address = ""  # "" = auto-detect (Slurm, Open MPI, TPU)
-    c.distributed.num_processes = 0         # 0 = auto-detect
-    c.distributed.process_id = -1           # -1 = auto-detect
+    c.distributed = ""           # multi-host training: "" off; "auto": jax.distributed's own detection (Slurm,
+                                 # Open MPI, TPU); "HOST:PORT,N,I": coordinator, N processes, this one's id I
     return c
+
+
+# Options that earlier versions had, each at the one value this version runs with (RESULTS.md, "Removed
+# options", names the last commit that had them). A saved config holding one at that value reads as
+# today's; at any other value it cannot be run by this version.
+LAST_COMMIT_WITH_REMOVED = "4a19636"
+REMOVED = {
+    "data.floor": True, "data.origin": True, "data.facing": True, "data.placement": "window",
+    "data.representation": "local", "loss.foot_contact": 0.0, "loss.style_consistency": 0.0,
+    "loss.action_adversary": 0.0, "loss.action_confusion": 0.0, "loss.style_adversary": 0.0,
+    "loss.restyled_class": 0.0, "loss.root_path": 0.0, "train.lr_decay": 0.0, "train.clip_scope": "global",
+    "train.mirror": 0.0, "train.progress_bar": None,  # None: any value (it changed nothing the run computed)
+}
+REMOVED_VALUES = {"model.style_pool": "global"}
+
+
+def upgrade(saved: ml_collections.ConfigDict | dict, source: str = "config") -> ml_collections.ConfigDict:
+    """A saved config (a run's config.json, a model card's) as this version reads it: removed options dropped
+    where they hold the value this version runs with, options added since at their defaults. ValueError
+    naming the option where the saved run used a setting this version no longer has."""
+    values = saved.to_dict() if isinstance(saved, ml_collections.ConfigDict) else dict(saved)
+    values = {k: dict(v) if isinstance(v, dict) else v for k, v in values.items()}
+    if isinstance(values.get("distributed"), dict):
+        old = values["distributed"]
+        values["distributed"] = "" if not old.get("enabled") else (
+            "auto" if not old.get("coordinator_address") else
+            f"{old['coordinator_address']},{old.get('num_processes', 0)},{old.get('process_id', -1)}")
+    for name, kept in REMOVED.items():
+        section, key = name.split(".")
+        value = values.get(section, {}).pop(key, kept)
+        if kept is not None and value != kept:
+            raise ValueError(f"{source}: {name}={value!r} is an option this version no longer has (only "
+                             f"{kept!r}); the last commit with it is {LAST_COMMIT_WITH_REMOVED}")
+    for name, gone in REMOVED_VALUES.items():
+        section, key = name.split(".")
+        if values.get(section, {}).get(key) == gone:
+            raise ValueError(f"{source}: {name}={gone!r} is a setting this version no longer has; the last "
+                             f"commit with it is {LAST_COMMIT_WITH_REMOVED}")
+
+    def merged(default, value):
+        if isinstance(default, dict) and isinstance(value, dict):
+            return {**default, **{k: merged(default.get(k), v) for k, v in value.items()}}
+        return value
+    return ml_collections.ConfigDict(merged(base_config().to_dict(), values))
+
+
+def record_type(name: str, section: str, extra: tuple = (), namespace: dict | None = None) -> type:
+    """A frozen dataclass whose fields are the options of `section` of the base config, with their defaults
+    (written only there), plus the `extra` (name, type, default) fields a config does not hold."""
+    defaults = base_config()[section]
+    fields = [(k, type(v), dataclasses.field(default=v)) for k, v in defaults.items()]
+    fields += [(k, t, dataclasses.field(default=v)) for k, t, v in extra]
+    return dataclasses.make_dataclass(name, fields, frozen=True, namespace=namespace or {})

@@ -68,6 +68,8 @@ def validation_figures(workdir: pathlib.Path, step: int) -> dict[str, Any]:
         if results.get("step") == step:
             figures["eval.py"] = {k: v for k, v in results.items()
                                   if k not in ("confusion", "replications", "checkpoint")}
+            for evaluator in figures["eval.py"].get("evaluators", {}).values():
+                evaluator.pop("dir", None)  # a folder of the machine that evaluated: not shipped
     return figures
 
 

@@ -24,6 +24,8 @@ import numpy as np
 from flax import nnx
 
 from jaxstyle import batching
+from jaxstyle.config import upgrade
+from jaxstyle.models import style_code
 from jaxstyle.data import dataset as dataset_lib
 from jaxstyle.data import synthetic
 from jaxstyle.training import run_files, state
@@ -86,10 +88,6 @@ class Run:
         return np.asarray(self.info["std"], np.float32)
 
     @property
-    def representation(self) -> str:
-        return self.info["spec"].get("representation", "local")
-
-    @property
     def synthetic(self) -> bool:
         return bool(self.info.get("synthetic"))
 
@@ -103,11 +101,11 @@ class Run:
 
     def normalize(self, positions: np.ndarray) -> np.ndarray:
         """Model inputs from canonical positions [..., J, 3]."""
-        return dataset_lib.normalize(positions, self.mean, self.std, self.representation)
+        return dataset_lib.normalize(positions, self.mean, self.std)
 
     def denormalize(self, values: np.ndarray) -> np.ndarray:
         """Canonical positions [..., J, 3] from model values."""
-        return dataset_lib.denormalize(values, self.mean, self.std, self.representation)
+        return dataset_lib.denormalize(values, self.mean, self.std)
 
     # -- jitted calls (compiled once per shape) --------------------------------
 
@@ -139,10 +137,10 @@ class Run:
 
     @property
     def codes_per_style(self) -> bool:
-        """Whether the stylizer holds a learned code per style label: the prototype code (model.style_pool
-        "prototype", the bundled model) and the label-conditioned bound. Such runs can restyle to a style
-        named alone, without a reference clip."""
-        return self.label_conditioned or self.config.model.get("style_pool", "joint") == "prototype"
+        """Whether the stylizer holds a learned code per style label (its style-code part has ``rows``: the
+        prototype code of the bundled model, and the label-conditioned bound). Such runs can restyle to a
+        style named alone, without a reference clip."""
+        return style_code.per_style(self.config.model)
 
     def label_codes(self, labels: np.ndarray) -> np.ndarray:
         """The learned style codes [B, J, D] of style labels [B] (runs with ``codes_per_style``)."""
@@ -151,7 +149,7 @@ class Run:
             raise RunError(f"{self.workdir}: this stylizer takes its style code from a reference clip only (the "
                            "paper's per-joint code); a style named alone needs a run with a code per style, "
                            "such as model.style_pool='prototype' (configs/disentangle.py, the bundled model)")
-        table = np.asarray(jax.device_get(self.params["stylizer"]["style_table"][...]))
+        table = np.asarray(jax.device_get(self.params["stylizer"]["style_code"]["table"][...]))
         return table[np.asarray(labels, np.int32)]
 
     def inject(self, content: np.ndarray, code: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
@@ -350,7 +348,10 @@ def load_pretrained(directory: str | pathlib.Path | None = None, branches: Seque
     """
     directory = pretrained_dir() if directory is None else pathlib.Path(directory)
     card = read_card(directory)
-    config = ml_collections.ConfigDict(card["config"])
+    try:
+        config = upgrade(card["config"], str(directory / CARD_FILE))
+    except ValueError as e:
+        raise RunError(str(e)) from None
     graphdefs, abstracts = _abstract_branches(config, card["dataset"], directory / CARD_FILE, branches)
     path = directory / PARAMS_FILE
     try:
@@ -364,8 +365,17 @@ def load_pretrained(directory: str | pathlib.Path | None = None, branches: Seque
                graphdefs=graphdefs, params=params, weights=card.get("weights", "last"))
 
 
+# Where parameters lived in models exported before the stylizer was built from parts.
+LEGACY_NAMES = {"stylizer/style_code/table/": "stylizer/style_table/",
+                "stylizer/style_code/classifier/": "stylizer/style_classifier/",
+                "stylizer/style_injector/path/linear/": "stylizer/style_injector/path_map/"}
+
+
 def _param(arrays: dict[str, np.ndarray], source: pathlib.Path, branch: str, path, leaf) -> jax.Array:
     key = param_key(branch, path)
+    for new, old in LEGACY_NAMES.items():
+        if key not in arrays and key.startswith(new) and old + key[len(new):] in arrays:
+            key = old + key[len(new):]
     if key not in arrays:
         raise RunError(f"{source}: has no parameter {key!r}; it was exported from another model version")
     value = arrays[key]
@@ -377,8 +387,7 @@ def _param(arrays: dict[str, np.ndarray], source: pathlib.Path, branch: str, pat
 
 def dataset_spec(run: Run) -> dataset_lib.DataSpec:
     """The data spec the run was trained on (to rebuild its dataset from the cache)."""
-    spec = dict(run.info["spec"])
-    return dataset_lib.DataSpec(**spec)
+    return dataset_lib.DataSpec.from_saved(run.info["spec"], str(run.workdir))
 
 
 def load_dataset(run: Run, cache_dir: str | None = None, data_dir: str | None = None) -> dataset_lib.MotionDataset:

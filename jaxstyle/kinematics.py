@@ -286,14 +286,11 @@ def bucket_frames(frames: int, minimum: int = 32) -> int:
 def inverse_kinematics(targets: np.ndarray, init_rotations: np.ndarray, local_positions: np.ndarray,
                        parents: Sequence[int], joints: Sequence[int], points: np.ndarray | None = None,
                        *, scale: float, steps: int = 200, weights: np.ndarray | None = None,
-                       learning_rate: float = 0.02, smoothness: float = 0.1, prior: float = 1e-3,
-                       method: str = "lbfgs") -> IKResult:
+                       smoothness: float = 0.1, prior: float = 1e-3) -> IKResult:
     """Local rotations and root positions whose FK puts joint points on the targets.
 
     Gradient descent through ``fk`` on one whole clip at once: optax's L-BFGS
-    with line search (default; a warm start that already fits stays put), or
-    Adam with a cosine-decayed step (``method="adam"``, give it ~600 steps;
-    ``learning_rate`` is its first step). The bone lengths stay those
+    with line search (a warm start that already fits stays put). The bone lengths stay those
     of the skeleton (``local_positions``); only rotations and the root
     translation move. Rotations are free 4-vectors normalised inside FK, with
     a penalty that keeps their length near one. The clip is padded to
@@ -313,10 +310,7 @@ def inverse_kinematics(targets: np.ndarray, init_rotations: np.ndarray, local_po
         and of the root trajectory (per unit height).
       prior: weight of staying near the warm start (keeps twists and joints
         without targets where the warm start had them).
-      method: "adam" or "lbfgs".
     """
-    if method not in ("adam", "lbfgs"):
-        raise ValueError(f"method must be 'adam' or 'lbfgs', got {method!r}")
     targets = np.asarray(targets, np.float32)
     frames, k = targets.shape[:2]
     if init_rotations.shape[0] != frames or local_positions.shape[0] != frames:
@@ -338,18 +332,18 @@ def inverse_kinematics(targets: np.ndarray, init_rotations: np.ndarray, local_po
     weights = np.concatenate([weights, np.zeros((padded - frames, k), np.float32)])
     # NumPy in: jit transfers them without compiling a conversion per shape
     arrays = [pad(x) for x in (targets, q0, np.asarray(local_positions, np.float32))]
-    scalars = [np.int32(frames), np.int32(steps)] + [np.float32(x) for x in (learning_rate, smoothness, prior)]
+    scalars = [np.int32(frames), np.int32(steps)] + [np.float32(x) for x in (smoothness, prior)]
     result = _solve_ik(*arrays, weights, points, np.float32(scale), *scalars,
-                       parents=parents, joints=joints, roots=roots, method=method)
+                       parents=parents, joints=joints, roots=roots)
     rot, lpos_out, errors = (np.asarray(x)[:frames] for x in result)
     rotations = quat.unroll(quat.normalize(rot.astype(np.float64)), axis=0)
     return IKResult(rotations=rotations, root_positions=lpos_out[:, roots[0]].astype(np.float64),
                     errors=errors.astype(np.float64))
 
 
-@functools.partial(jax.jit, static_argnames=("parents", "joints", "roots", "method"))
-def _solve_ik(targets, q0, lpos, weights, points, scale, frames, steps, learning_rate, smoothness, prior, *,
-              parents, joints, roots, method):
+@functools.partial(jax.jit, static_argnames=("parents", "joints", "roots"))
+def _solve_ik(targets, q0, lpos, weights, points, scale, frames, steps, smoothness, prior, *,
+              parents, joints, roots):
     """The solver on a padded clip: frames (the real ones), steps and the weights are traced, so changing
     them does not recompile; frames past `frames` take no part in the smoothness terms."""
     import optax  # imported here so that FK users do not pay for optax
@@ -362,8 +356,7 @@ def _solve_ik(targets, q0, lpos, weights, points, scale, frames, steps, learning
         root = lpos[:, root_idx] + scale * params["root"]
         return rot, lpos.at[:, root_idx].set(root)
 
-    # Sums over frames (not means), so that a parameter's gradient does not shrink with the clip's
-    # length; with Adam's eps this keeps a warm start that already fits from drifting on float noise.
+    # Sums over frames (not means), so that a parameter's gradient does not shrink with the clip's length.
     def objective(params):
         rot, local = unpack(params)
         reached = target_points(rot, local, parents, joints, points)
@@ -376,27 +369,14 @@ def _solve_ik(targets, q0, lpos, weights, points, scale, frames, steps, learning
         return loss + jnp.sum((jnp.sum(params["rot"] ** 2, -1) - 1.0) ** 2)
 
     params = {"rot": q0, "root": jnp.zeros(lpos[:, root_idx].shape, lpos.dtype)}
-    if method == "lbfgs":
-        tx = optax.lbfgs()
-        value_and_grad = optax.value_and_grad_from_state(objective)
+    tx = optax.lbfgs()
+    value_and_grad = optax.value_and_grad_from_state(objective)
 
-        def step(_, carry):
-            params, opt_state = carry
-            value, grads = value_and_grad(params, state=opt_state)
-            updates, opt_state = tx.update(grads, opt_state, params, value=value, grad=grads,
-                                           value_fn=objective)
-            return optax.apply_updates(params, updates), opt_state
-    else:
-        def rate(count):  # cosine decay from learning_rate to 1 % of it over the steps
-            progress = jnp.minimum(count / jnp.maximum(steps, 1), 1.0)
-            return -learning_rate * (0.01 + 0.99 * 0.5 * (1.0 + jnp.cos(jnp.pi * progress)))
-
-        tx = optax.chain(optax.scale_by_adam(eps=1e-6), optax.scale_by_schedule(rate))
-
-        def step(_, carry):
-            params, opt_state = carry
-            updates, opt_state = tx.update(jax.grad(objective)(params), opt_state, params)
-            return optax.apply_updates(params, updates), opt_state
+    def step(_, carry):
+        params, opt_state = carry
+        value, grads = value_and_grad(params, state=opt_state)
+        updates, opt_state = tx.update(grads, opt_state, params, value=value, grad=grads, value_fn=objective)
+        return optax.apply_updates(params, updates), opt_state
 
     params, _ = jax.lax.fori_loop(0, steps, step, (params, tx.init(params)))
     rot, local = unpack(params)

@@ -48,14 +48,10 @@ def masked_mse(prediction: jax.Array, target: jax.Array, mask: jax.Array) -> jax
 
 
 def reconstruction(prediction: jax.Array, target: jax.Array, mask: jax.Array,
-                   velocity_weight: float = 0.0, scale: jax.Array | None = None,
-                   path_weight: float = 0.0) -> jax.Array:
+                   velocity_weight: float = 0.0, scale: jax.Array | None = None) -> jax.Array:
     """Masked MSE of positions [B, T, J, 3], plus `velocity_weight` x the MSE of frame-to-frame differences.
 
-    `scale` [J, 3] weighs each coordinate's error (all terms) before squaring.
-    `path_weight` adds the MSE of the root's path where its x/z are steps (the
-    "velocity" representation): the running sum of the step errors over the
-    valid frames, i.e. how far off the root ends up at every frame.
+    `scale` [J, 3] weighs each coordinate's error (both terms) before squaring.
     """
     if scale is not None:
         prediction, target = prediction * scale, target * scale
@@ -63,19 +59,7 @@ def reconstruction(prediction: jax.Array, target: jax.Array, mask: jax.Array,
     if velocity_weight:
         vmask = mask[:, 1:] & mask[:, :-1]
         loss = loss + velocity_weight * masked_mse(jnp.diff(prediction, axis=1), jnp.diff(target, axis=1), vmask)
-    if path_weight:
-        steps = (prediction[:, :, 0, ::2] - target[:, :, 0, ::2]) * mask[..., None].astype(prediction.dtype)
-        loss = loss + path_weight * masked_mse(jnp.cumsum(steps, axis=1), jnp.zeros_like(steps), mask)
     return loss
-
-
-def foot_skate(positions: jax.Array, contacts: jax.Array, mask: jax.Array, feet: tuple[int, ...]) -> jax.Array:
-    """Mean squared horizontal step of the foot joints `feet` of positions [B, T, J, 3] between
-    consecutive valid frames on which contacts [B, T, len(feet)] says the foot is planted."""
-    steps = jnp.diff(positions[:, :, jnp.asarray(feet)][..., ::2], axis=1)  # [B, T-1, F, 2]
-    held = contacts[:, 1:] & contacts[:, :-1] & (mask[:, 1:] & mask[:, :-1])[..., None]
-    w = held.astype(positions.dtype)[..., None]
-    return jnp.sum(jnp.square(steps) * w) / jnp.maximum(2.0 * jnp.sum(w), 1.0)
 
 
 def cross_entropy(logits: jax.Array, labels: jax.Array) -> jax.Array:

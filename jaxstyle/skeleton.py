@@ -45,12 +45,6 @@ FOOT_JOINTS = tuple(model_index(n) for n in
 HEAD = model_index("Head")
 HAND_JOINTS = tuple(model_index(n) for n in ("LeftHand", "RightHand"))
 
-# Left/right mirror pairs of the model skeleton (for augmentation and checks).
-MIRROR = tuple(
-    MODEL_NAMES.index(n.replace("Left", "#").replace("Right", "Left").replace("#", "Right"))
-    for n in MODEL_NAMES)
-
-
 def model_edges() -> tuple[tuple[int, int], ...]:
     """(child, parent) bones of the 21-joint model skeleton."""
     return tuple((j, p) for j, p in enumerate(MODEL_PARENTS) if p >= 0)

@@ -34,9 +34,9 @@ def one_step(mesh):
 def main():
     address, count, pid, out = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), sys.argv[4]
     import jax
-    jax.config.update("jax_cpu_collectives_implementation", "gloo")
-    jax.distributed.initialize(address, count, pid)
-    from jaxstyle.training import sharding
+
+    from jaxstyle.training import distributed, sharding
+    distributed.initialize(f"{address},{count},{pid}")  # config.distributed's form
     assert jax.process_count() == count and len(jax.devices()) == count
     np.save(f"{out}/params_{pid}.npy", one_step(sharding.make_mesh()))
 

@@ -21,14 +21,34 @@ def test_paper_configs_keep_every_option_of_ours_off():
         assert (model.injection, model.output_residual, model.content_residual, model.style_source) == \
             ("adain", False, False, "reference")
         assert loss.pair == loss.style_cycle == loss.style_swap == loss.file_units == 0.0
-        assert loss.foot_contact == loss.root_path == loss.action_adversary == loss.action_confusion == 0.0
-        assert loss.style_adversary == 0.0 and not model.style_adversary
-        assert loss.style_consistency == loss.style_class == loss.teacher_code == loss.restyled_class == 0.0
-        assert config.data.representation == "local"
-        assert model.style_pool == "joint" and not model.action_adversary and not model.path_transform
+        assert loss.style_class == loss.teacher_code == 0.0
+        assert model.style_pool == "joint" and not model.path_transform
         assert model.latent_prior == "normal" and config.loss.kl == 1e-2
-        tc = config.train
-        assert (tc.ema, tc.lr_decay, tc.clip_scope, tc.mirror) == (0.0, 0.0, "global", 0.0)
+        assert config.train.ema == 0.0
+
+
+def test_a_saved_config_with_a_removed_option_reads_at_its_kept_value_and_is_refused_at_another():
+    from jaxstyle.config import LAST_COMMIT_WITH_REMOVED, base_config, upgrade
+    saved = base_config().to_dict()
+    saved["train"]["mirror"], saved["data"]["representation"] = 0.0, "local"
+    saved["distributed"] = {"enabled": False, "coordinator_address": "", "num_processes": 0, "process_id": -1}
+    del saved["loss"]["teacher_code"]  # an option added after the run: read at its default
+    assert upgrade(saved).to_dict() == base_config().to_dict()
+    saved["train"]["mirror"] = 0.5
+    with pytest.raises(ValueError, match=f"run.json: train.mirror=0.5 .*{LAST_COMMIT_WITH_REMOVED}"):
+        upgrade(saved, "run.json")
+    with pytest.raises(ValueError, match="model.style_pool='global'"):
+        upgrade({"model": {"style_pool": "global"}})
+
+
+def test_option_records_take_their_fields_and_defaults_from_the_config():
+    from jaxstyle.config import base_config
+    from jaxstyle.data.dataset import DataSpec
+    base = base_config()
+    for record, section in ((ModelConfig, "model"), (LossConfig, "loss"), (DataSpec, "data")):
+        made = record()
+        for key, value in base[section].items():
+            assert getattr(made, key) == value, (section, key)
 
 
 @pytest.mark.parametrize("variant,dataset,generator", [("xia", "xia", True), ("synthetic", "synthetic", False),

@@ -99,12 +99,14 @@ def test_canonical_placement_grounds_centres_and_turns_to_face_plus_z(xia_dir):
 
 def test_windows_pad_short_clips_with_edge_frames_and_cover_the_tail():
     clip = np.random.default_rng(1).normal(size=(10, 21, 3))
-    w, n, s = preprocess.windows(clip, 32, 4, per_window_placement=False)
+    _, s, n = preprocess.window_table(np.array([10]), 32, 4)
+    w = preprocess.cut_windows(clip, s, n, 32)
     assert w.shape == (1, 32, 21, 3) and n.tolist() == [10] and s.tolist() == [0]
     np.testing.assert_array_equal(w[0, :10], clip)
     np.testing.assert_array_equal(w[0, 10:], np.repeat(clip[-1:], 22, axis=0))
     long = np.random.default_rng(2).normal(size=(45, 21, 3))
-    w, n, s = preprocess.windows(long, 32, 4, per_window_placement=False)
+    _, s, n = preprocess.window_table(np.array([45]), 32, 4)
+    w = preprocess.cut_windows(long, s, n, 32)
     assert s.tolist() == [0, 4, 8, 12, 13] and (n == 32).all()
     np.testing.assert_array_equal(w[-1], long[13:])
     assert preprocess.length_mask(np.array([3, 32]), 32).sum(1).tolist() == [3, 32]
@@ -112,7 +114,8 @@ def test_windows_pad_short_clips_with_edge_frames_and_cover_the_tail():
 
 def test_per_window_placement_puts_each_window_at_the_origin():
     clip = np.random.default_rng(3).normal(size=(60, 21, 3)) + np.array([5.0, 10.0, 7.0])
-    w, _, _ = preprocess.windows(clip, 32, 8, per_window_placement=True)
+    _, s, n = preprocess.window_table(np.array([60]), 32, 8)
+    w = preprocess.place_windows(preprocess.cut_windows(clip, s, n, 32), *preprocess.window_placements(clip[s]))
     np.testing.assert_allclose(w[:, 0, skeleton.ROOT, [0, 2]], 0, atol=1e-9)
     for k in range(len(w)):
         assert abs(preprocess.facing_yaw(w[k, 0])) < 1e-9
@@ -202,8 +205,11 @@ def test_cache_misses_when_a_file_changes(xia_dir, tmp_path):
 def test_bad_settings_are_rejected():
     with pytest.raises(DataError, match="unknown dataset 'xai'"):
         DataSpec(dataset="xai")
-    with pytest.raises(DataError, match="placement must be"):
-        DataSpec(placement="frame")
+    with pytest.raises(DataError, match="data.window must be >= 2"):
+        DataSpec(window=1)
+    with pytest.raises(DataError, match=r"dataset.json: data.representation='velocity' .*no longer has"):
+        DataSpec.from_saved({"dataset": "xia", "representation": "velocity"}, "dataset.json")
+    assert DataSpec.from_saved({"dataset": "xia", "placement": "window", "floor": True}) == DataSpec()
 
 
 # ----------------------------------------------------------------------------
@@ -350,27 +356,14 @@ def test_streamed_standardization_equals_numpy_on_the_concatenation():
     np.testing.assert_array_equal(std, np.maximum(frames.std(axis=0), 1e-3))
 
 
-@pytest.mark.parametrize("representation", preprocess.REPRESENTATIONS)
-def test_representations_round_trip_on_numpy_and_jax(representation):
+def test_representation_round_trips_on_numpy_and_jax():
     import jax.numpy as jnp
 
     rng = np.random.default_rng(3)
     positions = rng.normal(size=(2, 7, 5, 3))
-    values = preprocess.to_representation(positions, representation)
-    np.testing.assert_allclose(preprocess.from_representation(values, representation), positions, atol=1e-12)
-    jax_values = preprocess.to_representation(jnp.asarray(positions, jnp.float32), representation)
+    values = preprocess.to_representation(positions)
+    np.testing.assert_allclose(values[..., 0, :], positions[..., 0, :])  # the root where it is
+    np.testing.assert_allclose(values[..., 1:, :], positions[..., 1:, :] - positions[..., :1, :])
+    np.testing.assert_allclose(preprocess.from_representation(values), positions, atol=1e-12)
+    jax_values = preprocess.to_representation(jnp.asarray(positions, jnp.float32))
     np.testing.assert_allclose(np.asarray(jax_values), values, atol=1e-5)
-
-
-def test_velocity_representation_stores_the_roots_horizontal_steps():
-    positions = np.zeros((6, 2, 3))
-    positions[:, 0, 2] = np.arange(6) * 0.5        # walking forward half a unit a frame
-    positions[:, 0, 1] = 9.0 + np.arange(6) * 0.1  # the height stays absolute
-    positions[:, 1] = positions[:, 0] + [1.0, 2.0, 3.0]
-    values = preprocess.to_representation(positions, "velocity")
-    np.testing.assert_allclose(values[1:, 0, 2], 0.5)
-    np.testing.assert_allclose(values[0, 0], positions[0, 0])
-    np.testing.assert_allclose(values[:, 0, 1], positions[:, 0, 1])
-    np.testing.assert_allclose(values[:, 1], np.broadcast_to([1.0, 2.0, 3.0], (6, 3)))
-    with pytest.raises(ValueError, match="representation must be one of"):
-        preprocess.to_representation(positions, "euler")

@@ -130,11 +130,11 @@ def test_fit_prior_matches_the_moments_of_each_actions_posteriors():
 
 
 def test_path_transform_turns_and_stretches_the_roots_path_about_its_first_frame():
-    from jaxstyle.models.style_injector import StyleInjector
+    from jaxstyle.models.style_injector import PathMap
     base = _motion(3, b=2)
     # A quarter turn (x, z) -> (z, -x) for window 0, a doubling for window 1, as changes of the identity.
     change = jnp.asarray([[-1.0, 1.0, -1.0, -1.0], [1.0, 0.0, 0.0, 1.0]])
-    out = StyleInjector.mapped_path(base, change)
+    out = PathMap.mapped_path(base, change)
     start = base[:, :1, 0, ::2]
     rel = base[:, :, 0, ::2] - start
     np.testing.assert_allclose(out[0, :, 0, ::2] - start[0], jnp.stack([rel[0, :, 1], -rel[0, :, 0]], -1), atol=1e-6)
@@ -156,17 +156,6 @@ def test_path_transform_starts_as_the_plain_residual_stylizer_and_learns_its_map
         return nnx.merge(graphdef, p)(content, m, style, m)[:, :, 0, ::2].sum()
 
     grad = jax.grad(travel)(params)
-    assert float(jnp.abs(grad["style_injector"]["path_map"]["kernel"][...]).sum()) > 0
+    assert float(jnp.abs(grad["style_injector"]["path"]["linear"]["kernel"][...]).sum()) > 0
     with pytest.raises(ValueError, match="model.path_transform maps the content's root path"):
         ModelConfig(path_transform=True)
-
-
-def test_path_transform_needs_the_local_representation():
-    from jaxstyle.config import base_config
-    config = base_config()
-    config.model.output_residual = config.model.path_transform = True
-    config.data.representation = "velocity"
-    with pytest.raises(ValueError, match="data.representation='local' holds; got 'velocity'"):
-        ModelConfig.from_config(config)
-    config.data.representation = "local"
-    assert ModelConfig.from_config(config).path_transform

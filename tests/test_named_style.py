@@ -20,7 +20,7 @@ def punch(xia_dir):
 
 def test_a_named_style_is_the_runs_learned_code_for_that_label(pretrained, punch):
     assert pretrained.codes_per_style
-    table = np.asarray(pretrained.params["stylizer"]["style_table"][...])
+    table = np.asarray(pretrained.params["stylizer"]["style_code"]["table"][...])
     old = pretrained.styles.index("old")
     np.testing.assert_array_equal(transfer.named_code(pretrained, "old"), table[old])
 

@@ -72,7 +72,7 @@ def test_sampler_errors():
 
 
 def test_square_partners_of_the_train_step_match_the_sampler_layout():
-    from jaxstyle.training.steps import partner_in_square, same_style_partner
+    from jaxstyle.training.terms import partner_in_square, same_style_partner
     idx, style, action = _labels()
     sampler = BalancedSampler(idx, style, action, 20, seed=0)
     swap, other = np.asarray(same_style_partner(20)), np.asarray(partner_in_square(20))

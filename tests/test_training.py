@@ -24,8 +24,7 @@ from jaxstyle.training.checkpoint import Checkpoints
 from jaxstyle.training.feature_eval import feature_separation
 from jaxstyle.training.losses_config import LossConfig
 from jaxstyle.training.loop import chunk_length
-from jaxstyle.training.steps import (_clip_each_module, check_ema, decay_window, ema_weight, make_optimizer,
-                                     make_train_chunk, make_train_step, rate_factor, start_average)
+from jaxstyle.training.steps import check_ema, ema_weight, make_train_chunk, make_train_step, start_average
 from tiny import tiny_config
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
@@ -123,31 +122,6 @@ def test_batch_size_the_data_cannot_fill(cache, tmp_path):
         train(tiny_config(cache, **{"train.batch_size": 6}), tmp_path)
 
 
-def test_module_clip_scope_clips_each_top_level_module_by_its_own_norm():
-    grads = {"extractor": {"w": np.full((4,), 1.5, np.float32), "b": np.zeros((2,), np.float32)},  # norm 3
-             "injector": {"w": np.full((1,), 0.5, np.float32)},  # norm 0.5
-             "table": np.full((2, 2), 1.0, np.float32)}  # norm 2
-
-    def norms(transform):
-        updates, _ = transform.update(grads, optax.EmptyState())
-        return {k: float(optax.tree.norm(v)) for k, v in updates.items()}
-
-    total = math.sqrt(9 + 0.25 + 4)
-    assert norms(optax.clip_by_global_norm(1.0)) == pytest.approx(
-        {"extractor": 3 / total, "injector": 0.5 / total, "table": 2 / total})
-    assert norms(_clip_each_module(1.0)) == pytest.approx({"extractor": 1.0, "injector": 0.5, "table": 1.0})
-    # every scope keeps one optimizer-state structure, so a run can resume with another
-    params = jax.tree.map(np.zeros_like, grads)
-    structures = {jax.tree.structure(make_optimizer(1e-3, 1.0, s).init(params)) for s in ("global", "module")}
-    assert len(structures) == 1
-
-
-def test_a_bad_clip_scope_is_refused_before_any_work(cache, tmp_path):
-    with pytest.raises(ValueError, match=r"train.clip_scope must be one of global, module, got 'layer'"):
-        train(tiny_config(cache, **{"train.clip_scope": "layer"}), tmp_path)
-    assert not (tmp_path / "config.json").exists()
-
-
 def _batch(seed=0, b=8, t=8):
     rng = np.random.default_rng(seed)
     return {"motion": rng.normal(size=(b, t, 21, 3)).astype(np.float32),
@@ -168,9 +142,7 @@ def test_sharded_step_equals_single_device_step(branch):
     # Plain SGD: Adam turns gradients that are zero up to rounding into +-lr steps, which
     # would compare rounding noise rather than the sharded computation.
     tx = optax.sgd(0.05)
-    # foot_contact is small: on random motion its gradient would dwarf the rest and amplify rounding.
-    loss_cfg = LossConfig(content_pre=1.0, style_swap=1.0, pair=1.0, style_cycle=1.0, foot_contact=0.01,
-                          mean=(0.0,) * 63, std=(1.0,) * 63)  # every optional term on
+    loss_cfg = LossConfig(content_pre=1.0, style_swap=1.0, pair=1.0, style_cycle=1.0)  # every optional term on
     results = []
     for mesh in (sharding.make_mesh(devices[:1]), sharding.make_mesh(devices[:2])):
         graphdef, params = state.create(branch, cfg, 0)  # fresh: the step donates its inputs
@@ -186,17 +158,14 @@ def test_sharded_step_equals_single_device_step(branch):
         results.append((jax.device_get(p), jax.device_get(metrics)))
     (p1, m1), (p2, m2) = results
     if branch == "stylizer":
-        assert {"recon", "style_con", "content_con", "content_pre", "style_swap", "pair", "style_cycle",
-                "foot_contact"} <= set(m1)
+        assert {"recon", "style_con", "content_con", "content_pre", "style_swap", "pair", "style_cycle"} <= set(m1)
     for a, b in zip(jax.tree.leaves(p1), jax.tree.leaves(p2)):
         np.testing.assert_allclose(np.asarray(a), np.asarray(b), atol=5e-5, rtol=1e-4)
     for k in m1:
         np.testing.assert_allclose(m1[k], m2[k], rtol=1e-5, atol=1e-6)
 
 
-@pytest.mark.parametrize("decay", [None, (6, 8)])
-def test_a_chunk_of_steps_equals_the_single_steps_bit_for_bit(decay):
-    """With a decaying rate (train.lr_decay), steps 5, 6, 7 of the window (6, 8) take factors 1, 1, 0.5."""
+def test_a_chunk_of_steps_equals_the_single_steps_bit_for_bit():
     cfg = ModelConfig(frames=8, dim=16, depth=1, heads=2, latent_dim=8)
     tx = optax.adam(1e-3)
     loss_cfg = LossConfig()
@@ -207,14 +176,13 @@ def test_a_chunk_of_steps_equals_the_single_steps_bit_for_bit(decay):
         step, opt_state = make_train_step(branch, graphdef, tx, loss_cfg), tx.init(params)
         for s, batch in enumerate(batches, start=5):
             key = jax.random.fold_in(state.branch_key(0, branch), s)
-            scale = None if decay is None else jax.jit(rate_factor, static_argnums=1)(np.int32(s), decay)
-            params, opt_state, metrics = step(params, opt_state, batch, key, scale)
+            params, opt_state, metrics = step(params, opt_state, batch, key)
         singles[branch] = (jax.device_get(params), jax.device_get(metrics))
     graphdefs, train_state = {}, {}
     for branch in state.BRANCHES:
         graphdefs[branch], params = state.create(branch, cfg, 0)
         train_state[branch] = {"params": params, "opt_state": tx.init(params)}
-    chunk = make_train_chunk(graphdefs, tx, loss_cfg, seed=0, decay=decay)
+    chunk = make_train_chunk(graphdefs, tx, loss_cfg, seed=0)
     stacked = jax.tree.map(lambda *x: np.stack(x), *batches)
     train_state, metrics = chunk(train_state, stacked, np.arange(5, 8, dtype=np.int32))
     for branch, (params, last) in singles.items():
@@ -300,16 +268,6 @@ def test_an_average_switched_on_and_off_while_resuming_leaves_the_steps_alone(ti
         inference.load_run(tmp_path, weights="mean")
 
 
-def test_the_rate_decays_over_the_last_share_of_the_steps_along_a_half_cosine():
-    assert decay_window(6000, 0.0) is None  # the paper's fixed rate
-    assert decay_window(6000, 0.5) == (3000, 6000)
-    assert decay_window(6000, 1.0) == (0, 6000)
-    factors = [float(rate_factor(np.int32(s), (3000, 6000))) for s in (0, 2999, 3000, 4500, 6000)]
-    assert factors == pytest.approx([1.0, 1.0, 1.0, 0.5, 0.0], abs=1e-6)
-    with pytest.raises(ValueError, match=r"train.lr_decay .* from 0 to 1; got 1.5"):
-        decay_window(6000, 1.5)
-
-
 def test_chunk_length_divides_every_interval_and_the_start():
     config = tiny_config("unused", **{"train.num_steps": 800, "train.log_every": 100, "train.eval_every": 400,
                                       "train.checkpoint_every": 400})
@@ -351,6 +309,16 @@ def _free_port():
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
+
+
+def test_the_distributed_setting_is_off_auto_or_a_coordinator_with_the_process_count_and_id():
+    from jaxstyle.training.distributed import parse
+    assert parse("") is None and parse("auto") == {}
+    assert parse("10.0.0.1:1234,4,3") == {"coordinator_address": "10.0.0.1:1234", "num_processes": 4,
+                                          "process_id": 3}
+    for bad in ("10.0.0.1:1234,4", "10.0.0.1:1234,4,4", "host,2,0", "10.0.0.1:1234,two,0"):
+        with pytest.raises(ValueError, match="config.distributed="):
+            parse(bad)
 
 
 def test_two_process_data_parallel_step_matches_one_process(tmp_path):

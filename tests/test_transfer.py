@@ -56,16 +56,14 @@ def test_ik_on_a_real_clip_with_end_site_targets():
 # L-BFGS stops within 2e-6 of the height with XLA's default code generation and within 1.5e-4 with
 # the suite's cheapest one (conftest): its line search ends where float32 rounding hides further
 # gains, and that point moves with how the compiler rounds. 3e-4 of a 1.7 m body is half a millimetre.
-@pytest.mark.parametrize("method,tolerance", [("lbfgs", 3e-4), ("adam", 3e-3)])
-def test_ik_warm_started_at_the_answer_stays_there(method, tolerance):
+def test_ik_warm_started_at_the_answer_stays_there(tolerance=3e-4):
     motion, joints, points, targets = _ik_case(_synthetic_motion("punch"), frames=30)
     height = retarget.skeleton_height(targets)
     args = (targets, motion.rotations, motion.local_positions, motion.parents_tuple, joints, points)
-    exact = kinematics.inverse_kinematics(*args, scale=height, steps=100, smoothness=0.0, prior=0.0,
-                                          method=method)
+    exact = kinematics.inverse_kinematics(*args, scale=height, steps=100, smoothness=0.0, prior=0.0)
     assert exact.errors.max() / height < tolerance  # Adam's first steps have a fixed size: it wanders a little
     np.testing.assert_allclose(exact.root_positions, motion.local_positions[:, 0], atol=tolerance * height)
-    smoothed = kinematics.inverse_kinematics(*args, scale=height, steps=100, method=method)
+    smoothed = kinematics.inverse_kinematics(*args, scale=height, steps=100)
     assert smoothed.errors.max() / height < 5e-3  # the default smoothing costs little fit
 
 

@@ -21,7 +21,6 @@ def tiny_config(cache_dir, **overrides):
     c.train.log_every = 2
     c.train.eval_every = 4
     c.train.checkpoint_every = 2
-    c.train.progress_bar = False
     for key, value in overrides.items():
         section, field = key.split(".")
         c[section][field] = value

@@ -19,6 +19,7 @@ from typing import Any, Callable, Iterable, Iterator
 import numpy as np
 
 from jaxstyle import bvh, retarget
+from jaxstyle.config import LAST_COMMIT_WITH_REMOVED, base_config, record_type
 from jaxstyle.data import cache, folder, preprocess, split, synthetic, xia
 from jaxstyle.data.files import DataError
 from jaxstyle.data.labels import ACTIONS, STYLES
@@ -32,51 +33,48 @@ MAX_SIZE_RATIO = 2.0
 CHUNK = 4096
 
 
-@dataclasses.dataclass(frozen=True)
-class DataSpec:
-    """Every setting that decides the preprocessed arrays (and so the cache key)."""
+# The settings earlier versions could change, at the one value they have now: they stay in the cache key so
+# that data preprocessed before keeps its key (runs are checked against it), and leave a saved spec.
+FIXED_SPEC = {"floor": True, "origin": True, "facing": True, "placement": "window", "representation": "local"}
 
-    dataset: str = "xia"
-    data_dir: str = ""
-    fps: float = 30.0
-    window: int = 32
-    stride: int = 4
-    floor: bool = True           # lowest foot point of each clip at y = 0
-    origin: bool = True          # first frame's root at x = z = 0
-    facing: bool = True          # first frame facing +z
-    placement: str = "window"    # "window": re-place every window at its own first frame; "clip": once per clip
-    representation: str = "local"  # "local": joints relative to the root (+ root trajectory); "velocity"; "global"
-    val_fraction: float = 0.15
-    split_seed: int = 0
-    synthetic_contents: int = 6  # synthetic contents per action (each rendered in all 8 styles)
-    synthetic_seed: int = 0
-    synthetic_fps: float = 60.0
-    joint_map: str = ""          # folder: JSON joint map {model joint: file joint}; "" = the built-in maps
 
-    def __post_init__(self):
-        if self.dataset not in DATASETS:
-            raise DataError(f"unknown dataset {self.dataset!r}; expected one of {', '.join(DATASETS)}")
-        if self.joint_map and self.dataset != "folder":
-            raise DataError(f"data.joint_map is for the dataset 'folder', not {self.dataset!r}")
-        if self.placement not in ("window", "clip"):
-            raise DataError(f"data.placement must be 'window' or 'clip', got {self.placement!r}")
-        if self.representation not in preprocess.REPRESENTATIONS:
-            raise DataError(f"data.representation must be one of {', '.join(preprocess.REPRESENTATIONS)}, "
-                            f"got {self.representation!r}")
-        if self.window < 2 or self.stride < 1:
-            raise DataError(f"data.window must be >= 2 and data.stride >= 1, got {self.window} and {self.stride}")
-        if not 0 < self.val_fraction < 1:
-            raise DataError(f"data.val_fraction must be between 0 and 1, got {self.val_fraction}")
-        if self.fps <= 0:
-            raise DataError(f"data.fps must be positive, got {self.fps}")
+def _check_spec(self) -> None:
+    if self.dataset not in DATASETS:
+        raise DataError(f"unknown dataset {self.dataset!r}; expected one of {', '.join(DATASETS)}")
+    if self.joint_map and self.dataset != "folder":
+        raise DataError(f"data.joint_map is for the dataset 'folder', not {self.dataset!r}")
+    if self.window < 2 or self.stride < 1:
+        raise DataError(f"data.window must be >= 2 and data.stride >= 1, got {self.window} and {self.stride}")
+    if not 0 < self.val_fraction < 1:
+        raise DataError(f"data.val_fraction must be between 0 and 1, got {self.val_fraction}")
+    if self.fps <= 0:
+        raise DataError(f"data.fps must be positive, got {self.fps}")
 
-    @classmethod
-    def from_config(cls, config: Any) -> "DataSpec":
-        """The spec of a training config (``config.dataset``, ``config.data_dir``, ``config.data.*``)."""
-        data = config.data
-        fields = {f.name for f in dataclasses.fields(cls)}
-        values = {k: data[k] for k in data.keys() if k in fields}
-        return cls(dataset=config.dataset, data_dir=str(config.get("data_dir") or ""), **values)
+
+def _spec_from_config(cls, config: Any) -> "DataSpec":
+    """The spec of a training config (``config.dataset``, ``config.data_dir``, ``config.data.*``)."""
+    fields = set(cls.__dataclass_fields__)
+    values = {k: config.data[k] for k in config.data.keys() if k in fields}
+    return cls(dataset=config.dataset, data_dir=str(config.get("data_dir") or ""), **values)
+
+
+def _spec_from_saved(cls, saved: dict[str, Any], source: str = "dataset.json") -> "DataSpec":
+    """The spec a run saved (dataset.json's or a model card's "spec"), written by this or an earlier version."""
+    saved = dict(saved)
+    for key, kept in FIXED_SPEC.items():
+        value = saved.pop(key, kept)
+        if value != kept:
+            raise DataError(f"{source}: data.{key}={value!r} is a setting this version no longer has (only "
+                            f"{kept!r}); the last commit with it is {LAST_COMMIT_WITH_REMOVED}")
+    return cls(**saved)
+
+
+_BASE = base_config()
+DataSpec = record_type("DataSpec", "data", extra=(("dataset", str, _BASE.dataset), ("data_dir", str, _BASE.data_dir)),
+                       namespace={"__doc__": "Every setting that decides the preprocessed arrays (and so the cache "
+                                             "key): config.data, config.dataset and config.data_dir.",
+                                  "__post_init__": _check_spec, "from_config": classmethod(_spec_from_config),
+                                  "from_saved": classmethod(_spec_from_saved)})
 
 
 class WindowView:
@@ -206,11 +204,11 @@ class MotionDataset:
 
     def normalize(self, positions: np.ndarray) -> np.ndarray:
         """Model inputs (same shape) from canonical positions [..., J, 3]: representation, then standardisation."""
-        return normalize(positions, self.mean, self.std, self.spec.representation)
+        return normalize(positions, self.mean, self.std)
 
     def denormalize(self, values: np.ndarray) -> np.ndarray:
         """Canonical positions [..., J, 3] from model values (the inverse of ``normalize``)."""
-        return denormalize(values, self.mean, self.std, self.spec.representation)
+        return denormalize(values, self.mean, self.std)
 
     def motion(self, indices: np.ndarray) -> np.ndarray:
         """Model inputs [n, T, J, 3] of windows `indices` (standardised), cut from the clips."""
@@ -225,15 +223,15 @@ class MotionDataset:
         return summary_table(self)
 
 
-def normalize(positions, mean, std, representation: str = "local"):
+def normalize(positions, mean, std):
     """Model inputs from canonical positions [..., J, 3] (NumPy or JAX)."""
-    out = (preprocess.to_representation(positions, representation) - mean) / std
+    out = (preprocess.to_representation(positions) - mean) / std
     return out.astype(np.float32) if isinstance(out, np.ndarray) else out
 
 
-def denormalize(values, mean, std, representation: str = "local"):
+def denormalize(values, mean, std):
     """Canonical positions [..., J, 3] from model values (NumPy or JAX)."""
-    return preprocess.from_representation(values * std + mean, representation)
+    return preprocess.from_representation(values * std + mean)
 
 
 # A clip before preprocessing: (name, style id, action id, group, world positions [F, 21, 3] at data.fps).
@@ -258,7 +256,7 @@ def _positions_of(motion: bvh.Motion, spec: DataSpec, name: str,
 
 def _keyed(spec: DataSpec, **cleared) -> dict[str, Any]:
     """The spec fields that enter the cache key (joint_map by its content, in the inputs, not its path)."""
-    keyed = dataclasses.asdict(dataclasses.replace(spec, data_dir="", **cleared))
+    keyed = {**dataclasses.asdict(dataclasses.replace(spec, data_dir="", **cleared)), **FIXED_SPEC}
     keyed.pop("joint_map")
     return keyed
 
@@ -334,9 +332,7 @@ def build_arrays(clips: Iterable[RawClip], spec: DataSpec, sink: cache.FrameSink
     for name, style, action, group, positions in clips:
         if positions.shape[0] < 2:
             raise DataError(f"{name}: fewer than 2 frames at {spec.fps} fps; remove the file or lower data.fps")
-        placement = preprocess.canonical_placement(positions, floor=spec.floor, origin=spec.origin,
-                                                   facing=spec.facing)
-        placed = placement.apply(positions).astype(np.float32)
+        placed = preprocess.canonical_placement(positions).apply(positions).astype(np.float32)
         sink.append(placed)
         names.append(name)
         labels.append((style, action, group))
@@ -353,22 +349,18 @@ def build_arrays(clips: Iterable[RawClip], spec: DataSpec, sink: cache.FrameSink
     offsets = np.concatenate([[0], np.cumsum(lengths)]).astype(np.int64)
     win_clip, starts, win_lengths = preprocess.window_table(np.asarray(lengths), spec.window, spec.stride)
     frames = sink.frames()
-    placed_windows = {}
-    if spec.placement == "window" and (spec.origin or spec.facing):
-        shift, turn = preprocess.window_placements(frames[offsets[win_clip] + starts])
-        placed_windows = {"window_shift": shift, "window_turn": turn}
+    shift, turn = preprocess.window_placements(frames[offsets[win_clip] + starts])
     train = np.flatnonzero(~is_val[win_clip])
     if len(train) == 0:
         raise DataError("the split leaves no training windows; add clips or lower data.val_fraction")
-    view = WindowView(frames, offsets[win_clip] + starts, win_lengths, spec.window,
-                      placed_windows.get("window_shift"), placed_windows.get("window_turn"))
+    view = WindowView(frames, offsets[win_clip] + starts, win_lengths, spec.window, shift, turn)
     mean, std = preprocess.streamed_standardization(
-        lambda: (preprocess.to_representation(w, spec.representation)[preprocess.length_mask(win_lengths[i],
-                                                                                              spec.window)]
+        lambda: (preprocess.to_representation(w)[preprocess.length_mask(win_lengths[i], spec.window)]
                  for i, w in view.chunks(train)))
     return {
         "lengths": win_lengths, "style": clip_style[win_clip], "action": clip_action[win_clip],
-        "window_clip": win_clip, "window_start": starts, **placed_windows,
+        "window_clip": win_clip, "window_start": starts,
+        "window_shift": shift, "window_turn": turn,
         "clip_names": np.asarray(names), "clip_style": clip_style, "clip_action": clip_action,
         "clip_group": groups, "clip_is_val": is_val, "clip_offsets": offsets,
         "styles": np.asarray(styles), "actions": np.asarray(actions),

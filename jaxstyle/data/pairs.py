@@ -30,7 +30,7 @@ import dataclasses
 import numpy as np
 
 from jaxstyle import skeleton
-from jaxstyle.data import augment, preprocess
+from jaxstyle.data import preprocess
 from jaxstyle.data.xia import DataError
 
 PAIRED_DATASETS = ("synthetic", "xia")
@@ -105,12 +105,11 @@ def time_map(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.maximum.accumulate(matched)
 
 
-def _aligned_window(clip: np.ndarray, frames: np.ndarray, window: int, length: int, place: bool) -> np.ndarray:
+def _aligned_window(clip: np.ndarray, frames: np.ndarray, window: int, length: int) -> np.ndarray:
     """The counterpart clip sampled at `frames` (the content window's valid frames), padded and placed."""
     piece = preprocess.interpolate_frames(clip, frames).astype(np.float32)
     piece, _ = preprocess.cut_window(piece, 0, window)
-    if place:
-        piece = preprocess.canonical_placement(piece[:length], floor=False).apply(piece)
+    piece = preprocess.canonical_placement(piece[:length], floor=False).apply(piece)
     return piece.astype(np.float32)
 
 
@@ -127,7 +126,6 @@ def pair_table(ds) -> PairTable:
     by_key: dict[str, dict[int, int]] = {}
     for c in train_clips:
         by_key.setdefault(content_key(ds.clip_names[c]), {})[int(ds.clip_style[c])] = int(c)
-    place = ds.spec.placement == "window" and (ds.spec.origin or ds.spec.facing)
     windows_of = {int(c): np.flatnonzero(ds.window_clip == c) for c in train_clips}
     for c in train_clips:
         for style, other in by_key[content_key(ds.clip_names[c])].items():
@@ -142,7 +140,7 @@ def pair_table(ds) -> PairTable:
                 for w in idx:
                     start, length = int(ds.window_start[w]), int(ds.lengths[w])
                     targets[w, style] = _aligned_window(ds.clip(other), warp[start:start + length], t,
-                                                        length, place)
+                                                        length)
                     valid[w, style] = True
     return PairTable(targets, valid)
 
@@ -157,15 +155,12 @@ def _fill_synthetic(ds, idx: np.ndarray, other_idx: np.ndarray, style: int, targ
             targets[w, style], valid[w, style] = ds.windows[match], True
 
 
-def batch_targets(table: PairTable, ds, idx: np.ndarray, reference_idx: np.ndarray,
-                  flip: np.ndarray | None = None) -> dict[str, np.ndarray]:
+def batch_targets(table: PairTable, ds, idx: np.ndarray, reference_idx: np.ndarray) -> dict[str, np.ndarray]:
     """Model-space targets [B, T, J, 3] and validity [B] of windows `idx` restyled like `reference_idx`.
 
     The target of window idx[i] is its content performed in the style of window
-    reference_idx[i]; a window mirrored by augmentation (`flip`) gets a mirrored target.
+    reference_idx[i].
     """
     styles = ds.style[reference_idx]
     target = table.targets[idx, styles]
-    if flip is not None and flip.any():
-        target = np.where(flip[:, None, None, None], augment.mirror(target), target)
     return {"target": ds.normalize(target), "target_valid": table.valid[idx, styles]}

@@ -103,21 +103,14 @@ class Placement:
         return rotate_y(positions, -self.yaw) + self.offset
 
 
-def canonical_placement(positions: np.ndarray, *, floor: bool = True, origin: bool = True,
-                        facing: bool = True, frame: int = 0) -> Placement:
-    """The placement that grounds a clip [F, J, 3] and puts frame `frame`'s root at the origin facing +z.
-
-    floor: the lowest foot-joint height over the clip goes to y = 0.
-    origin: the root of `frame` goes to x = z = 0.
-    facing: the heading of `frame` (from hips and shoulders) becomes +z.
-    """
+def canonical_placement(positions: np.ndarray, *, floor: bool = True, frame: int = 0) -> Placement:
+    """The placement that puts frame `frame`'s root of a clip [F, J, 3] at x = z = 0, its heading (from hips
+    and shoulders) along +z, and, with `floor`, the clip's lowest foot-joint height at y = 0."""
     offset = np.zeros(3)
     if floor:
         offset[1] = positions[:, list(skeleton.FOOT_JOINTS), 1].min()
-    if origin:
-        offset[[0, 2]] = positions[frame, skeleton.ROOT, [0, 2]]
-    yaw = -facing_yaw(positions[frame]) if facing else 0.0
-    return Placement(offset, yaw)
+    offset[[0, 2]] = positions[frame, skeleton.ROOT, [0, 2]]
+    return Placement(offset, -facing_yaw(positions[frame]))
 
 
 def window_starts(length: int, window: int, stride: int) -> list[int]:
@@ -180,62 +173,22 @@ def cut_windows(frames: np.ndarray, first_rows: np.ndarray, lengths: np.ndarray,
     return frames[np.asarray(first_rows)[:, None] + t]
 
 
-def windows(positions: np.ndarray, window: int, stride: int,
-            per_window_placement: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """All windows of one canonically placed clip [F, J, 3].
-
-    Returns windows [N, window, J, 3], valid lengths [N] and start frames [N].
-    With `per_window_placement`, each window is moved so that its own first
-    frame's root is at the origin facing +z (heights are kept).
-    """
-    _, starts, lengths = window_table(np.array([positions.shape[0]]), window, stride)
-    out = cut_windows(positions, starts, lengths, window)
-    if per_window_placement:
-        out = place_windows(out, *window_placements(positions[starts]))
-    return out, lengths, starts
-
-
 def length_mask(lengths: np.ndarray, window: int) -> np.ndarray:
     """[N, window] booleans: True on the valid frames of each window."""
     return np.arange(window)[None, :] < np.asarray(lengths)[:, None]
 
 
-REPRESENTATIONS = ("local", "global", "velocity")
-
-
-def to_representation(positions, representation: str = "local"):
-    """Positions [..., T, J, 3] as the model sees them.
-
-    "local": every joint but the root relative to the root, the root where it
-    is (its trajectory in the window's canonical frame). "velocity": as
-    "local", but the root's horizontal coordinates (x, z) are its frame-to-frame
-    steps (frame 0 keeps its position), so a change of pace is a change of
-    scale, not of a ramp. "global": unchanged. Works on NumPy and JAX arrays.
-    """
-    if representation not in REPRESENTATIONS:
-        raise ValueError(f"representation must be one of {', '.join(REPRESENTATIONS)}, got {representation!r}")
-    if representation == "global":
-        return positions
+def to_representation(positions):
+    """Positions [..., T, J, 3] as the model sees them: every joint but the root relative to the root, the
+    root where it is (its trajectory in the window's canonical frame). Works on NumPy and JAX arrays."""
     xp = np if isinstance(positions, np.ndarray) else _jnp()
-    root = positions[..., :1, :]
-    if representation == "velocity":
-        root = xp.concatenate([root[..., :1, :, :], xp.diff(root, axis=-3)], axis=-3)
-        root = xp.concatenate([root[..., 0:1], positions[..., :1, 1:2], root[..., 2:3]], axis=-1)
-    return xp.concatenate([root, positions[..., 1:, :] - positions[..., :1, :]], axis=-2)
+    return xp.concatenate([positions[..., :1, :], positions[..., 1:, :] - positions[..., :1, :]], axis=-2)
 
 
-def from_representation(values, representation: str = "local"):
+def from_representation(values):
     """The inverse of ``to_representation``: world positions [..., T, J, 3]."""
-    if representation not in REPRESENTATIONS:
-        raise ValueError(f"representation must be one of {', '.join(REPRESENTATIONS)}, got {representation!r}")
-    if representation == "global":
-        return values
     xp = np if isinstance(values, np.ndarray) else _jnp()
-    root = values[..., :1, :]
-    if representation == "velocity":
-        path = xp.cumsum(root, axis=-3)
-        root = xp.concatenate([path[..., 0:1], root[..., 1:2], path[..., 2:3]], axis=-1)
-    return xp.concatenate([root, values[..., 1:, :] + root], axis=-2)
+    return xp.concatenate([values[..., :1, :], values[..., 1:, :] + values[..., :1, :]], axis=-2)
 
 
 def _jnp():

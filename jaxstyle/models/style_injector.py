@@ -25,10 +25,7 @@ class StyleInjector(nnx.Module):
         self.blocks = nnx.List(blocks)
         self.out = nnx.Linear(cfg.dim, 3, rngs=rngs)
         self.output_residual = cfg.output_residual
-        # path_transform: 4 entries of a 2x2 map per window, zero at the start (the identity), read from
-        # the features of the first frame (the pivot, whose pose sets the window's placement) and of all.
-        self.path_map = (nnx.Linear(2 * cfg.dim, 4, kernel_init=nnx.initializers.zeros, rngs=rngs)
-                         if cfg.path_transform else None)
+        self.path = PathMap(cfg.dim, rngs=rngs) if cfg.path_transform else KeepPath()
 
     def __call__(self, content: jax.Array, style: jax.Array, mask: jax.Array | None = None) -> jax.Array:
         """With output_residual, `content` is [B, T, J, D + 3]: CF and the content's positions, to which
@@ -38,11 +35,27 @@ class StyleInjector(nnx.Module):
             h = block(h, style, mask)
         if base is None:
             return self.out(h)
-        if self.path_map is not None:
-            summary = jnp.concatenate([jnp.mean(h[:, 0], axis=1), pool(h, mask)], axis=-1)
-            base = self.mapped_path(base, self.path_map(summary))
-        return base + self.out(h)
+        return self.path(base, h, mask) + self.out(h)
 
+
+class KeepPath(nnx.Module):
+    """The content's root path as it is (model.path_transform off)."""
+
+    def __call__(self, base: jax.Array, h: jax.Array, mask: jax.Array | None) -> jax.Array:
+        return base
+
+
+class PathMap(nnx.Module):
+    """model.path_transform: the content's root ground path turned and stretched about its first frame by a
+    2x2 map per window, zero at the start (the identity), read from the injected features of the first frame
+    (the pivot, whose pose sets the window's placement) and of all."""
+
+    def __init__(self, dim: int, *, rngs: nnx.Rngs):
+        self.linear = nnx.Linear(2 * dim, 4, kernel_init=nnx.initializers.zeros, rngs=rngs)
+
+    def __call__(self, base: jax.Array, h: jax.Array, mask: jax.Array | None) -> jax.Array:
+        summary = jnp.concatenate([jnp.mean(h[:, 0], axis=1), pool(h, mask)], axis=-1)
+        return self.mapped_path(base, self.linear(summary))
     @staticmethod
     def mapped_path(base: jax.Array, change: jax.Array) -> jax.Array:
         """`base` [B, T, J, 3] with its root's x/z path mapped by I + change ([B, 4], row-major 2x2) about

@@ -6,7 +6,6 @@ the same shape; ``mask`` [B, T] marks the valid frames of each clip.
 
 from jaxstyle.nn.adain import adain  # noqa: F401
 from jaxstyle.nn.attention import MultiHeadAttention  # noqa: F401
-from jaxstyle.nn.gradient_reversal import gradient_reversal  # noqa: F401
 from jaxstyle.nn.embedding import JointEmbedding, TemporalEmbedding  # noqa: F401
 from jaxstyle.nn.instance_norm import instance_norm  # noqa: F401
 from jaxstyle.nn.instance_norm import moments as instance_norm_moments  # noqa: F401

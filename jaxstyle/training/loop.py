@@ -23,9 +23,9 @@ import ml_collections
 import numpy as np
 from absl import logging
 
-from jaxstyle import compilation, contacts, data
+from jaxstyle import compilation, data
 from jaxstyle.progress import Progress
-from jaxstyle.data import augment, pairs
+from jaxstyle.data import pairs
 from jaxstyle.data.sampler import BalancedSampler
 from jaxstyle.models import ModelConfig
 from jaxstyle.training import latent_prior, run_files, sharding, state
@@ -34,8 +34,8 @@ from jaxstyle.training.feature_eval import feature_separation
 from jaxstyle.training.logs import quiet_libraries
 from jaxstyle.training.losses_config import LossConfig
 from jaxstyle.training.metrics import MetricsWriter, format_terms, plot_loss_curves
-from jaxstyle.training.steps import (check_ema, cross_partner, decay_window, make_optimizer, start_average,
-                                     train_chunk_for)
+from jaxstyle.training.steps import check_ema, start_average, train_chunk_for
+from jaxstyle.training.terms import cross_partner
 
 
 class TrainingError(RuntimeError):
@@ -57,7 +57,7 @@ def load_data(config: ml_collections.ConfigDict) -> data.MotionDataset:
 def prepare_workdir(workdir: pathlib.Path, config, ds) -> None:
     """Writes the run files, or checks that an existing run directory belongs to this config."""
     if (workdir / "config.json").is_file():
-        saved = run_files.with_defaults(run_files.read_config(workdir))
+        saved = run_files.read_config(workdir)
         info = run_files.read_dataset_info(workdir)
         structural = run_files.config_differences(saved, config, ("model", "dataset"))
         data_changed = info.get("key") != ds.key
@@ -98,7 +98,6 @@ class _Session:
     start: int
     last_good: int | None
     pair_table: pairs.PairTable | None
-    foot_contacts: bool  # batches carry the content's foot contacts (loss.foot_contact)
     writer: MetricsWriter
     progress: Progress
     summary: dict[str, Any] = dataclasses.field(default_factory=dict)
@@ -129,14 +128,10 @@ def _setup(config: ml_collections.ConfigDict, workdir: pathlib.Path) -> _Session
     logging.info("config:\n%s", config)
     tc = config.train
     branches = enabled_branches(config)
-    mirror_p = float(tc.mirror)
-    augment.mirror_flags(int(config.seed), 0, 1, mirror_p)  # rejects a bad probability before any work
     ModelConfig.from_config(config)  # rejects bad sizes before any data work
-    make_optimizer(float(tc.learning_rate), float(tc.grad_clip), str(tc.clip_scope))  # and a bad clip scope
-    decay = decay_window(int(tc.num_steps), float(tc.lr_decay))  # and a bad decay share
     ema = check_ema(float(tc.ema))  # and a bad average
     ds = load_data(config)
-    loss_cfg = LossConfig.from_config(config, ds.std, ds.mean)
+    loss_cfg = LossConfig.from_config(config, ds.std)
     model_cfg = run_files.model_config(config, ds.actions, ds.styles)
     logging.info("data: %s%s, %d training and %d validation windows (cache %s)", ds.spec.dataset,
                  " (SYNTHETIC)" if ds.spec.dataset == "synthetic" else "", len(ds.train_indices),
@@ -152,7 +147,7 @@ def _setup(config: ml_collections.ConfigDict, workdir: pathlib.Path) -> _Session
         graphdefs[branch], params = state.create(branch, model_cfg, int(config.seed))
         train_state[branch] = {"params": params}
     tx, chunk = train_chunk_for(tuple(graphdefs.items()), float(tc.learning_rate), float(tc.grad_clip),
-                                str(tc.clip_scope), loss_cfg, int(config.seed), decay, ema)
+                                loss_cfg, int(config.seed), ema)
     for branch in branches:
         train_state[branch]["opt_state"] = tx.init(train_state[branch]["params"])
         if ema:
@@ -163,9 +158,8 @@ def _setup(config: ml_collections.ConfigDict, workdir: pathlib.Path) -> _Session
         config=config, branches=branches, ds=ds, sampler=sampler, mesh=mesh, graphdefs=graphdefs, chunk=chunk,
         train_state=train_state, ckpt=ckpt, start=start, last_good=start or None,
         pair_table=pairs.pair_table(ds) if "stylizer" in branches and loss_cfg.pair else None,
-        foot_contacts="stylizer" in branches and bool(loss_cfg.foot_contact),
         writer=MetricsWriter(workdir, enabled=jax.process_index() == 0),
-        progress=Progress(int(tc.num_steps), bool(tc.progress_bar) and jax.process_index() == 0, initial=start))
+        progress=Progress(int(tc.num_steps), jax.process_index() == 0, initial=start))
 
 
 def _restore(ckpt: Checkpoints, train_state: dict[str, Any], mesh) -> tuple[int, dict[str, Any]]:
@@ -272,21 +266,13 @@ def _is_boundary(tc, done: int, num_steps: int, branches: list[str]) -> bool:
 
 def _chunk_batches(s: _Session, steps: np.ndarray) -> dict[str, jax.Array]:
     """The batches of `steps` stacked [K, B, ...] and placed on the mesh (split along B)."""
-    ds, mirror_p, seed = s.ds, float(s.config.train.mirror), int(s.config.seed)
-    batches = []
+    ds, batches = s.ds, []
     for t in steps:
         idx = s.sampler.batch(int(t))
-        positions, flip = ds.windows[idx], None
-        if mirror_p > 0:
-            flip = augment.mirror_flags(seed, int(t), len(idx), mirror_p)
-            positions = np.where(flip[:, None, None, None], augment.mirror(positions), positions)
-        batch = {"motion": ds.normalize(positions), "mask": ds.mask[idx], "style": ds.style[idx],
+        batch = {"motion": ds.normalize(ds.windows[idx]), "mask": ds.mask[idx], "style": ds.style[idx],
                  "action": ds.action[idx]}
-        if s.foot_contacts:
-            batch["contacts"] = np.stack([contacts.detect(p[:n], ds.spec.fps, ds.height)[np.minimum(
-                np.arange(len(p)), n - 1)] for p, n in zip(positions, ds.lengths[idx])])
         if s.pair_table is not None:
-            batch.update(pairs.batch_targets(s.pair_table, ds, idx, idx[np.asarray(cross_partner(len(idx)))], flip))
+            batch.update(pairs.batch_targets(s.pair_table, ds, idx, idx[np.asarray(cross_partner(len(idx)))]))
         batches.append(batch)
     stacked = {k: np.stack([b[k] for b in batches]) for k in batches[0]}
     return sharding.shard_batch(stacked, s.mesh, axis=1)

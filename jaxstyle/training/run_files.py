@@ -20,7 +20,7 @@ import ml_collections
 import numpy as np
 
 from jaxstyle import bvh, retarget
-from jaxstyle.config import base_config
+from jaxstyle.config import upgrade
 from jaxstyle.data import MotionDataset, synthetic
 from jaxstyle.models import ModelConfig
 
@@ -91,19 +91,11 @@ def read_config(workdir: str | pathlib.Path) -> ml_collections.ConfigDict:
         raise RunError(f"{workdir}: no config.json; this is not a jaxstyle run directory "
                        "(train one with `python train.py --config ... --workdir DIR`)")
     try:
-        return ml_collections.ConfigDict(json.loads(path.read_text()))
+        return upgrade(json.loads(path.read_text()), str(path))
     except json.JSONDecodeError as e:
         raise RunError(f"{path}:{e.lineno}: config.json is damaged ({e.msg})") from None
-
-
-def with_defaults(saved: ml_collections.ConfigDict) -> ml_collections.ConfigDict:
-    """A saved config with every field it lacks at its default: options added after the run was
-    trained, which it ran without (the networks read a missing field as its default too)."""
-    def merged(default: Any, value: Any) -> Any:
-        if isinstance(default, dict) and isinstance(value, dict):
-            return {**default, **{k: merged(default.get(k), v) for k, v in value.items()}}
-        return value
-    return ml_collections.ConfigDict(merged(base_config().to_dict(), saved.to_dict()))
+    except ValueError as e:
+        raise RunError(str(e)) from None
 
 
 def read_dataset_info(workdir: str | pathlib.Path) -> dict[str, Any]:
