@@ -12,9 +12,9 @@ import statistics
 import sys
 import time
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
+from common import DATA
 
-from jaxstyle import bvh  # noqa: E402
+from jaxstyle import bvh
 
 
 def _time(fn, repeats):
@@ -28,8 +28,7 @@ def _time(fn, repeats):
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    root = pathlib.Path(__file__).resolve().parents[1]
-    parser.add_argument("--data", default=str(root.parent / "shared" / "data" / "xia"))
+    parser.add_argument("--data", default=str(DATA / "xia"))
     parser.add_argument("--repeats", type=int, default=5)
     args = parser.parse_args()
     files = sorted(pathlib.Path(args.data).glob("*.bvh"))

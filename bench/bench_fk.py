@@ -8,21 +8,17 @@ figures only; it asserts nothing about time.
 """
 
 import argparse
-import pathlib
 import statistics
-import sys
 import time
 
-root = pathlib.Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(root))
-sys.path.insert(0, str(root / "tests"))
+import jax
+import jax.numpy as jnp
+import numpy as np
+from common import REPO, load_file
 
-import jax  # noqa: E402
-import jax.numpy as jnp  # noqa: E402
-import numpy as np  # noqa: E402
+from jaxstyle import kinematics, quat, skeleton
 
-from jaxstyle import kinematics, quat, skeleton  # noqa: E402
-from reference_fk import world_positions as numpy_loop_fk  # noqa: E402
+numpy_loop_fk = load_file(REPO / "tests" / "reference_fk.py").world_positions
 
 
 def _median_time(fn, repeats):
@@ -94,6 +90,7 @@ def main():
         print(f"    run: jit forward {fwd_time * 1e3:8.2f} ms   jit gradient {grad_time * 1e3:8.2f} ms")
         print(f"    ratio NumPy loop / jit forward = {np_time / fwd_time:6.1f}x   "
               f"max relative difference to NumPy float64: {err:.2e}")
+
 
 if __name__ == "__main__":
     main()

@@ -18,18 +18,15 @@ figures only; it asserts nothing about time.
 import argparse
 import pathlib
 import statistics
-import sys
 import tempfile
 import time
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
+import jax
+import numpy as np
 
-import jax  # noqa: E402
-import numpy as np  # noqa: E402
-
-from jaxstyle.config import from_file  # noqa: E402
-from jaxstyle.training import loop  # noqa: E402
-from jaxstyle.training.metrics import MetricsWriter  # noqa: E402
+from jaxstyle.config import from_file
+from jaxstyle.training import loop
+from jaxstyle.training.metrics import MetricsWriter
 
 
 def _config(path: str, data_dir: str, steps: int, log_every: int, stylizer_only: bool):
@@ -40,7 +37,6 @@ def _config(path: str, data_dir: str, steps: int, log_every: int, stylizer_only:
     config.train.log_every = log_every
     config.train.eval_every = steps
     config.train.checkpoint_every = steps
-    config.train.progress_bar = False
     if stylizer_only:
         config.train.generator = False
     return config

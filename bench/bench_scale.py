@@ -30,14 +30,12 @@ import tempfile
 import time
 
 import numpy as np
+from common import DATA, REPO
 
-REPO = pathlib.Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO))
-
-from jaxstyle import bvh  # noqa: E402
+from jaxstyle import bvh
 
 KINDS = ("FW", "BW", "FR", "BR", "ID", "SR", "SW", "TR1", "TR2", "TR3")
-SOURCE = REPO.parent / "shared" / "data" / "100style" / "angry_reference.bvh"
+SOURCE = DATA / "100style" / "angry_reference.bvh"
 STEP_LINE = re.compile(r"step \d+/\d+ ")
 DATA_LINE = re.compile(r"\] data: ")
 
@@ -65,9 +63,8 @@ def write_folder(root: pathlib.Path, frames: int, clip_frames: int, styles: int 
 
 def _run(command: list[str]) -> tuple[float, int, int, list[str]]:
     """(seconds, peak RSS in KiB, exit code, output lines) of a child process."""
-    env = {**os.environ, "PYTHONPATH": str(REPO)}
     start = time.perf_counter()
-    proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
+    proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     lines = proc.stdout.read().splitlines()
     _, status, usage = os.wait4(proc.pid, 0)
     return time.perf_counter() - start, usage.ru_maxrss, os.waitstatus_to_exitcode(status), lines
@@ -91,10 +88,9 @@ def train_once(data_dir: pathlib.Path, cache_dir: pathlib.Path, workdir: pathlib
                "--config.dataset=folder", f"--config.data_dir={data_dir}", f"--config.cache_dir={cache_dir}",
                f"--config.train.num_steps={steps}", "--config.train.log_every=1",
                f"--config.train.eval_every={steps}", f"--config.train.checkpoint_every={steps}",
-               "--config.train.progress_bar=False", f"--workdir={workdir}", "--alsologtostderr"]
-    env = {**os.environ, "PYTHONPATH": str(REPO)}
+               f"--workdir={workdir}", "--alsologtostderr"]
     start = time.perf_counter()
-    proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
+    proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     loaded, first, tail = None, None, []
     for line in proc.stdout:
         tail = (tail + [line])[-20:]

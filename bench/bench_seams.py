@@ -13,14 +13,10 @@ Prints figures only; it asserts nothing.
 """
 
 import argparse
-import pathlib
-import sys
 
 import numpy as np
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
-
-from jaxstyle import inference, transfer  # noqa: E402
+from jaxstyle import inference, transfer
 
 
 def speed(motion: np.ndarray) -> np.ndarray:

@@ -12,20 +12,16 @@ asserts nothing.
 """
 
 import argparse
-import pathlib
 import statistics
-import sys
 import time
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optax
+from flax import nnx
 
-import jax  # noqa: E402
-import jax.numpy as jnp  # noqa: E402
-import numpy as np  # noqa: E402
-import optax  # noqa: E402
-from flax import nnx  # noqa: E402
-
-from jaxstyle.evaluation import stgcn  # noqa: E402
+from jaxstyle.evaluation import stgcn
 
 
 def _functions(model: stgcn.STGCN, labels: jax.Array):

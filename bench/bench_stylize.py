@@ -30,8 +30,8 @@ import sys
 import tempfile
 import time
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
-DATA = ROOT.parent / "shared" / "data"
+from common import DATA, REPO
+
 TARGET_S = 15.0
 
 
@@ -55,10 +55,10 @@ def cpu_seconds() -> float:
 
 def child(args: list[str], cache: pathlib.Path) -> tuple[float, float, str]:
     """Runs a Python child with the given cache root; (wall s, CPU s, stdout)."""
-    env = dict(os.environ, JAXSTYLE_CACHE=str(cache), PYTHONPATH=str(ROOT))
+    env = dict(os.environ, JAXSTYLE_CACHE=str(cache))
     env.pop("JAXSTYLE_XLA_CACHE", None)
     cpu, start = cpu_seconds(), time.perf_counter()
-    done = subprocess.run([sys.executable, *args], env=env, cwd=ROOT, capture_output=True, text=True)
+    done = subprocess.run([sys.executable, *args], env=env, cwd=REPO, capture_output=True, text=True)
     wall = time.perf_counter() - start
     if done.returncode != 0:
         raise SystemExit(f"{' '.join(args)} failed ({done.returncode}):\n{done.stderr[-2000:]}")
@@ -129,7 +129,6 @@ def main() -> None:
     if args.stages:  # the child process of the stage timing
         print(json.dumps(stages(*args.stages, args.ik_steps)))
         return
-    sys.path.insert(0, str(ROOT))
     if not pathlib.Path(args.source).is_file():
         raise SystemExit(f"{args.source}: not found (the real captures live in ../shared/data)")
     with tempfile.TemporaryDirectory(prefix="jaxstyle-bench-") as tmp:

@@ -18,44 +18,19 @@ do not depend on the values. Prints figures only; it asserts nothing about time.
 """
 
 import argparse
-import pathlib
 import statistics
-import sys
 import threading
 import time
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
+import jax
+from common import train_step_and_inputs
 
-import jax  # noqa: E402
-import numpy as np  # noqa: E402
-
-from jaxstyle.config import base_config  # noqa: E402
-from jaxstyle.models import ModelConfig  # noqa: E402
-from jaxstyle.training import sharding, state  # noqa: E402
-from jaxstyle.training.losses_config import LossConfig  # noqa: E402
-from jaxstyle.training.steps import make_optimizer, make_train_step  # noqa: E402
-
-
-def _batch(batch: int, frames: int, rng: np.random.Generator) -> dict:
-    return {"motion": rng.normal(size=(batch, frames, 21, 3)).astype(np.float32),
-            "mask": np.ones((batch, frames), bool),
-            "style": (np.arange(batch) // 2 % 8).astype(np.int32),   # 2x2 style x action squares
-            "action": (np.arange(batch) % 2 + np.arange(batch) // 4 * 2 % 6).astype(np.int32)}
-
-
-def _step_and_inputs(branch: str, batch: int, frames: int):
-    """(jitted step, params, opt_state, batch, key) of one branch at the paper's sizes but `batch`, `frames`."""
-    config = base_config()
-    config.data.window = frames
-    graphdef, params = state.create(branch, ModelConfig.from_config(config), 0)
-    tx = make_optimizer(1e-3, 1.0)
-    step = make_train_step(branch, graphdef, tx, LossConfig.from_config(config))
-    return step, params, tx.init(params), _batch(batch, frames, np.random.default_rng(0)), jax.random.key(0)
+from jaxstyle.training import sharding
 
 
 def measure(branch: str, batch: int, frames: int, repeats: int) -> tuple[float, float]:
     """(compile seconds, samples per second) of one branch's jitted step."""
-    step, params, opt_state, data, key = _step_and_inputs(branch, batch, frames)
+    step, params, opt_state, data, key = train_step_and_inputs(branch, batch, frames)
     t0 = time.perf_counter()
     compiled = step.lower(params, opt_state, data, key).compile()
     compile_s = time.perf_counter() - t0
@@ -71,7 +46,7 @@ def measure(branch: str, batch: int, frames: int, repeats: int) -> tuple[float, 
 
 def _placed_step(branch: str, batch: int, frames: int, devices: list):
     """[compiled step, params, opt_state, batch, key] of one branch with the batch split over `devices`."""
-    step, params, opt_state, data, key = _step_and_inputs(branch, batch, frames)
+    step, params, opt_state, data, key = train_step_and_inputs(branch, batch, frames)
     mesh = sharding.make_mesh(devices)
     params, opt_state = sharding.replicate((params, opt_state), mesh)
     data = sharding.shard_batch(data, mesh)
@@ -102,7 +77,7 @@ def compare_threads(repeats: int) -> None:
     """Seconds of one step of both branches: sequential against two threads at once, alternating."""
     runs = {}
     for branch in ("stylizer", "generator"):
-        step, params, opt_state, data, key = _step_and_inputs(branch, 20, 32)
+        step, params, opt_state, data, key = train_step_and_inputs(branch, 20, 32)
         runs[branch] = [step.lower(params, opt_state, data, key).compile(), params, opt_state, data, key]
 
     def call(branch, r):

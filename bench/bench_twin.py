@@ -1,6 +1,6 @@
 """Benchmark: our jitted train steps against the PyTorch twin's (bench/torch_twin.py) on the same weights, one process.
 
-    nice -n 19 python bench/bench_twin.py [--repeats 5] [--quick] [--compile] [--bf16] [--json PATH]
+    nice -n 19 python bench/bench_twin.py [--repeats 5] [--quick] [--compile] [--json PATH]
     nice -n 19 python bench/bench_twin.py --blocks   # each block kind alone, forward + backward
 
 Both train steps (forward, backward, global-norm clipping, Adam) of each branch,
@@ -10,11 +10,9 @@ jax/torch. Sizes: the paper's (batch 20, 32 frames, D 64, L 2) and batch 80 /
 64 frames (--quick: the paper's only). For each JAX step: its FLOPs from XLA's
 cost analysis and the achieved FLOP/s as a share of this CPU's float32 peak
 (lscpu: cores x clock x FMA lanes; the assumption is printed). --compile adds a
-torch.compile row (forward and loss compiled), --bf16 a bfloat16 row on each
-side (JAX: compute dtype bfloat16; torch: CPU autocast), reported apart from the
-float32 rows. --json PATH writes {"stylizer": {"jax": s/s, "torch": s/s},
-"generator": {...}} at the paper's sizes (float32, eager torch). Prints figures;
-asserts nothing about time.
+torch.compile row (forward and loss compiled). --json PATH writes
+{"stylizer": {"jax": s/s, "torch": s/s}, "generator": {...}} at the paper's
+sizes (float32, eager torch). Prints figures; asserts nothing about time.
 """
 
 import argparse
@@ -23,24 +21,20 @@ import pathlib
 import re
 import statistics
 import subprocess
-import sys
 import time
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+import jax
+import jax.numpy as jnp
+import numpy as np
+import torch
+import torch_twin as twin
+from common import random_batch
 
-import jax  # noqa: E402
-import jax.numpy as jnp  # noqa: E402
-import numpy as np  # noqa: E402
-import torch  # noqa: E402
-
-import torch_twin as twin  # noqa: E402
-from bench_train_step import _batch  # noqa: E402
-from jaxstyle.config import base_config  # noqa: E402
-from jaxstyle.models import ModelConfig  # noqa: E402
-from jaxstyle.training import state  # noqa: E402
-from jaxstyle.training.losses_config import LossConfig  # noqa: E402
-from jaxstyle.training.steps import make_optimizer, make_train_step  # noqa: E402
+from jaxstyle.config import base_config
+from jaxstyle.models import ModelConfig
+from jaxstyle.training import state
+from jaxstyle.training.losses_config import LossConfig
+from jaxstyle.training.steps import make_optimizer, make_train_step
 
 THREADS = 2
 PAPER, LARGE = (20, 32), (80, 64)
@@ -66,11 +60,11 @@ def cpu_peak() -> tuple[float, int, str]:
     return peak, cores, how
 
 
-def jax_side(branch: str, model_cfg, loss_cfg, train_cfg, data: dict, dtype):
+def jax_side(branch: str, model_cfg, loss_cfg, train_cfg, data: dict):
     """(run(i) -> seconds, XLA cost analysis, compile s) of our jitted step; params created from seed 0."""
     graphdef, params = state.create(branch, model_cfg, 0)
     tx = make_optimizer(train_cfg.learning_rate, train_cfg.grad_clip)
-    step = make_train_step(branch, graphdef, tx, loss_cfg, compute_dtype=dtype)
+    step = make_train_step(branch, graphdef, tx, loss_cfg)
     opt_state, key = tx.init(params), jax.random.key(0)
     data = jax.device_put(data)
     t0 = time.perf_counter()
@@ -91,12 +85,12 @@ def jax_side(branch: str, model_cfg, loss_cfg, train_cfg, data: dict, dtype):
     return run, cost, compile_s
 
 
-def torch_side(branch: str, model_cfg, loss_cfg, train_cfg, data: dict, autocast, compile_loss: bool):
+def torch_side(branch: str, model_cfg, loss_cfg, train_cfg, data: dict, compile_loss: bool):
     """(run(i) -> seconds, first-step s) of the twin's step on the same initial weights."""
     _, params = state.create(branch, model_cfg, 0)
     net = twin.twin_of(branch, model_cfg, params)
     step, _ = twin.make_train_step(branch, net, loss_cfg, train_cfg.learning_rate, train_cfg.grad_clip,
-                                   autocast_dtype=autocast, compile_loss=compile_loss)
+                                   compile_loss=compile_loss)
     batch = twin.to_torch(data)
 
     def run(i: int) -> float:
@@ -183,21 +177,14 @@ def measure(branch: str, batch: int, frames: int, args, peak: float, cores: int)
     config = base_config()
     config.data.window = frames
     model_cfg, loss_cfg = ModelConfig.from_config(config), LossConfig.from_config(config)
-    data = _batch(batch, frames, np.random.default_rng(0))
-    rows = [("float32", None, None, False)]
-    if args.compile:
-        rows.append(("float32, torch.compile", None, None, True))
-    if args.bf16:
-        rows.append(("bfloat16", jnp.bfloat16, torch.bfloat16, False))
-    jax_runs, out = {}, {}
-    for label, jax_dtype, torch_dtype, compile_loss in rows:
-        if label.split(",")[0] not in jax_runs:
-            jax_runs[label.split(",")[0]] = jax_side(branch, model_cfg, loss_cfg, config.train, data, jax_dtype)
-        run_jax, cost, compile_s = jax_runs[label.split(",")[0]]
-        flops, moved = float(cost.get("flops", float("nan"))), float(cost.get("bytes accessed", float("nan")))
+    data = random_batch(batch, frames, np.random.default_rng(0))
+    rows = [("float32", False)] + ([("float32, torch.compile", True)] if args.compile else [])
+    run_jax, cost, compile_s = jax_side(branch, model_cfg, loss_cfg, config.train, data)  # the same JAX step for every row
+    flops, moved = float(cost.get("flops", float("nan"))), float(cost.get("bytes accessed", float("nan")))
+    out = {}
+    for label, compile_loss in rows:
         try:
-            run_torch, first_s = torch_side(branch, model_cfg, loss_cfg, config.train, data, torch_dtype,
-                                            compile_loss)
+            run_torch, first_s = torch_side(branch, model_cfg, loss_cfg, config.train, data, compile_loss)
         except Exception as error:  # noqa: BLE001 -- a torch.compile failure is reported, not fatal
             print(f"{branch:9s} {batch:5d} {frames:6d}  {label:24s} torch failed: {type(error).__name__}: "
                   f"{str(error).splitlines()[0][:200]}", flush=True)
@@ -222,7 +209,6 @@ def main():
     parser.add_argument("--quick", action="store_true", help="the paper's sizes only")
     parser.add_argument("--sizes", help="BATCHxFRAMES,... instead (e.g. 80x64)")
     parser.add_argument("--compile", action="store_true", help="add a torch.compile row")
-    parser.add_argument("--bf16", action="store_true", help="add a bfloat16 row on each side")
     parser.add_argument("--branches", default="stylizer,generator")
     parser.add_argument("--blocks", action="store_true",
                         help="instead: forward + backward of each block kind alone, at the paper's sizes")

@@ -21,13 +21,9 @@ import sys
 import tempfile
 import time
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
-
-import jax  # noqa: E402
-from jax.profiler import ProfileData  # noqa: E402
-
-from bench_train_step import _step_and_inputs  # noqa: E402
+import jax
+from common import train_step_and_inputs
+from jax.profiler import ProfileData
 
 
 def op_times(trace_dir: str) -> dict[tuple[str, str], float]:
@@ -52,7 +48,7 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=5)
     parser.add_argument("--top", type=int, default=15)
     args = parser.parse_args()
-    step, params, opt_state, batch, key = _step_and_inputs(args.branch, 20, 32)
+    step, params, opt_state, batch, key = train_step_and_inputs(args.branch, 20, 32)
     compiled = step.lower(params, opt_state, batch, key).compile()
     for i in range(3):
         params, opt_state, terms = compiled(params, opt_state, batch, jax.random.fold_in(key, i))

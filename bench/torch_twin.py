@@ -526,13 +526,12 @@ def to_torch(batch: dict) -> dict:
 
 
 def make_train_step(branch: str, model: nn.Module, cfg, learning_rate: float, grad_clip: float,
-                    autocast_dtype=None, compile_loss: bool = False):
+                    compile_loss: bool = False):
     """(step, optimizer): step(batch) runs forward, backward, global-norm clipping and Adam; returns the terms.
 
     Adam at `learning_rate` after clipping at `grad_clip` (none when <= 0), as
-    jaxstyle.training.steps.make_optimizer. `autocast_dtype` (torch.bfloat16)
-    runs forward and loss under CPU autocast, parameters and Adam state in
-    float32. `compile_loss` wraps the forward and loss in torch.compile.
+    jaxstyle.training.steps.make_optimizer. `compile_loss` wraps the forward
+    and loss in torch.compile.
     """
     loss_fn = LOSSES[branch]
     forward = (lambda batch: loss_fn(model, batch, cfg))
@@ -543,8 +542,7 @@ def make_train_step(branch: str, model: nn.Module, cfg, learning_rate: float, gr
 
     def step(batch):
         optimizer.zero_grad(set_to_none=True)
-        with torch.autocast("cpu", dtype=autocast_dtype, enabled=autocast_dtype is not None):
-            total, terms = forward(batch)
+        total, terms = forward(batch)
         total.backward()
         norm = torch.nn.utils.clip_grad_norm_(params, grad_clip if grad_clip > 0 else float("inf"))
         optimizer.step()

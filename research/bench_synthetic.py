@@ -1,6 +1,6 @@
 """The embedded synthetic dataset: generation time, frame strips to look at, and class overlap.
 
-    python bench/bench_synthetic.py [--out bench/out] [--contents 6]
+    python research/bench_synthetic.py [--out research/out] [--contents 6]
 
 Writes one frame strip per action (every style in a row, the same content) to
 --out, and prints, for styles and for actions, the nearest-class-mean accuracy
@@ -11,15 +11,11 @@ better than chance but far from perfectly.
 
 import argparse
 import pathlib
-import sys
 import time
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
-
-
-from jaxstyle import render, retarget  # noqa: E402
-from jaxstyle.data import DataSpec, features, load, synthetic  # noqa: E402
-from jaxstyle.data.labels import ACTIONS, STYLES  # noqa: E402
+from jaxstyle import render, retarget
+from jaxstyle.data import DataSpec, features, load, synthetic
+from jaxstyle.data.labels import ACTIONS, STYLES
 
 
 def main():

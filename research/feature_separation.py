@@ -1,6 +1,6 @@
 """Which validation clips the learned features and the evaluators place in the wrong class.
 
-    python bench/feature_separation.py --ckpt runs/xia [--step 400]
+    python research/feature_separation.py --ckpt runs/xia [--step 400]
 
 For a trained run: the nearest-class-mean accuracy of the stylizer's style
 features by style and content features by action (as train.py reports it,
@@ -14,23 +14,15 @@ of them gets wrong. Prints; asserts nothing.
 import argparse
 import json
 import pathlib
-import sys
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
+import jax
+import numpy as np
+from common import class_means, nearest_class
 
-import jax  # noqa: E402
-import numpy as np  # noqa: E402
-
-from jaxstyle import inference  # noqa: E402
-from jaxstyle.data import features  # noqa: E402
-from jaxstyle.evaluation import evaluators  # noqa: E402
-from jaxstyle.evaluation.config import eval_config  # noqa: E402
-
-
-def _predict_ncm(x, labels, train, test):
-    classes = np.unique(labels[train])
-    means = np.stack([x[train][labels[train] == c].mean(0) for c in classes])
-    return classes[((x[test][:, None] - means[None]) ** 2).sum(-1).argmin(1)]
+from jaxstyle import inference
+from jaxstyle.data import features
+from jaxstyle.evaluation import evaluators
+from jaxstyle.evaluation.config import eval_config
 
 
 def main() -> None:
@@ -46,7 +38,7 @@ def main() -> None:
     for what, f, labels, names in (("style features by style", sf, ds.style, ds.styles),
                                    ("content features by action", cf, ds.action, ds.actions)):
         f = f / np.linalg.norm(f, axis=1, keepdims=True)
-        pred = _predict_ncm(f, labels, train, val)
+        pred = nearest_class(f[val], class_means(f[train], labels[train]))
         lines, right = [], 0
         clips = np.unique(ds.window_clip[val])
         for c in clips:

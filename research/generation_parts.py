@@ -1,7 +1,7 @@
 """Where stylized generation loses FID and accuracy: the generator's motions, or the stylizer applied to them.
 
-    python bench/generation_parts.py --ckpt runs/xia --ckpt runs/disentangle [--replications 5]
-    python bench/generation_parts.py --ckpt runs/disentangle --prior normal   # z from N(0, I) instead
+    python research/generation_parts.py --ckpt runs/xia --ckpt runs/disentangle [--replications 5]
+    python research/generation_parts.py --ckpt runs/disentangle --prior normal   # z from N(0, I) instead
 
 Table 1 of eval.py scores generated motions after the stylizer has restyled them
 with a training window of the target style. This prints, per run, averaged over
@@ -21,17 +21,15 @@ figures only; it asserts nothing.
 """
 
 import argparse
-import pathlib
 import sys
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
+import jax
+import numpy as np
+from common import evaluation_context
 
-import jax  # noqa: E402
-import numpy as np  # noqa: E402
-
-from jaxstyle import batching, inference  # noqa: E402
-from jaxstyle.evaluation import config as eval_config  # noqa: E402
-from jaxstyle.evaluation import evaluators, metrics, protocol, runner  # noqa: E402
+from jaxstyle import batching, inference
+from jaxstyle.evaluation import config as eval_config
+from jaxstyle.evaluation import metrics, protocol
 
 
 def spread(motion: np.ndarray, mask: np.ndarray) -> float:
@@ -68,8 +66,7 @@ def measure(ckpt: str, replications: int, prior: str) -> dict[str, np.ndarray]:
     if prior == "normal":
         _normal_prior(run)
     ds = inference.load_dataset(run)
-    ctx = protocol.Context(run, ds, evaluators.get_evaluators(ds, cfg, runner.evaluators_directory(run, ds, cfg),
-                                                              False), cfg)
+    ctx = evaluation_context(run, ds, cfg)
     rows: dict[str, list] = {"real windows": [], "generated": [], "generated, stylized": [],
                              "real of another style, stylized": []}
     by_action, by_style = (protocol._by_label(labels, ds.train_indices) for labels in (ds.action, ds.style))

@@ -1,8 +1,8 @@
 """Synthetic runs: the ground-truth transfer error split into the root's position and the root-relative pose.
 
-    python bench/gt_error_parts.py --ckpt runs/disentangle-synthetic [--ckpt runs/ablation-full] [--train]
-    python bench/gt_error_parts.py --ckpt runs/bound-6000 --step 1000 --step 3000 --step 6000   # a learning curve
-    python bench/gt_error_parts.py --ckpt RUN --weights average --weights last   # a train.ema run, both weights
+    python research/gt_error_parts.py --ckpt runs/disentangle-synthetic [--ckpt runs/ablation-full] [--train]
+    python research/gt_error_parts.py --ckpt runs/bound-6000 --step 1000 --step 3000 --step 6000   # a learning curve
+    python research/gt_error_parts.py --ckpt RUN --weights average --weights last   # a train.ema run, both weights
 
 For 300 validation windows (or training windows with --train; seed 0), each
 restyled with a reference of another content in a random other style, the
@@ -22,40 +22,12 @@ perfect classifier would give). Prints its figures; asserts nothing.
 """
 
 import argparse
-import pathlib
 import sys
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
+import numpy as np
+from common import classifier_predictions, error_parts, ground_truth_pairs
 
-import numpy as np  # noqa: E402
-
-from jaxstyle import contacts, inference  # noqa: E402
-from prototype_codes import classifier_predictions  # noqa: E402
-
-
-def pairs_of(ds, pool, rng, count=300):
-    """(content, reference, ground truth) window indices within `pool`."""
-    lookup = {(int(ds.clip_group[ds.window_clip[w]]), int(ds.style[w]), int(ds.window_start[w])): w for w in pool}
-    out = []
-    for c in rng.choice(pool, min(count, len(pool)), replace=False):
-        group = int(ds.clip_group[ds.window_clip[c]])
-        target = int(rng.choice([s for s in range(len(ds.styles)) if s != ds.style[c]]))
-        gt = lookup.get((group, target, int(ds.window_start[c])))
-        refs = pool[(ds.style[pool] == target) & (ds.clip_group[ds.window_clip[pool]] != group)]
-        if gt is not None and len(refs):
-            out.append((c, rng.choice(refs), gt))
-    return map(np.asarray, zip(*out))
-
-
-def error_parts(a, gt, mask):
-    f = lambda e: float((e * mask).sum() / mask.sum())  # noqa: E731
-    full = np.linalg.norm(a - gt, axis=-1).mean(-1)
-    root = np.linalg.norm(a[..., 0, :] - gt[..., 0, :], axis=-1)
-    ground = np.linalg.norm(a[..., 0, ::2] - gt[..., 0, ::2], axis=-1)
-    height = np.abs(a[..., 0, 1] - gt[..., 0, 1])
-    pose = np.linalg.norm((a - a[..., :1, :]) - (gt - gt[..., :1, :]), axis=-1).mean(-1)
-    return (f"error {f(full):.2f} (root {f(root):.2f} [x/z {f(ground):.2f}, height {f(height):.2f}], "
-            f"pose {f(pose):.2f})")
+from jaxstyle import contacts, inference
 
 
 def travel_by_action(ds, content, windows, truth, out, n_content, n_truth):
@@ -108,8 +80,8 @@ def main():
         ds = inference.load_dataset(run)
         if ds.spec.dataset != "synthetic":
             sys.exit(f"{ckpt}: ground truth exists only for synthetic runs")
-        content, ref, gt = pairs_of(ds, ds.train_indices if args.train else ds.val_indices,
-                                    np.random.default_rng(0))
+        content, ref, gt = ground_truth_pairs(ds, ds.train_indices if args.train else ds.val_indices,
+                                              np.random.default_rng(0))
         code = run.style_code(ds.motion(ref), ds.mask[ref], ds.style[ref])
         cf = run.content_features(ds.motion(content), ds.mask[content])
         out = run.denormalize(run.inject_features(cf, code, ds.mask[content]))

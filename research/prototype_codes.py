@@ -1,7 +1,7 @@
 """Where a prototype-code run loses transfer SRA: the injector, or the classifier that picks the code.
 
-    python bench/prototype_codes.py --ckpt runs/disentangle [--ckpt runs/xia-proto-seed1 ...]
-    python bench/prototype_codes.py --ckpt bundled --evaluators DIR   # the shipped model, given evaluators
+    python research/prototype_codes.py --ckpt runs/disentangle [--ckpt runs/xia-proto-seed1 ...]
+    python research/prototype_codes.py --ckpt bundled --evaluators DIR   # the shipped model, given evaluators
 
 For runs trained with model.style_pool "prototype" (the bundled restyling
 model's code): the style code of a reference is the style table mixed by a
@@ -25,34 +25,20 @@ only; it asserts nothing.
 """
 
 import argparse
-import pathlib
-import sys
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+import jax
+import numpy as np
+from common import classifier_predictions, evaluation_context, load_ckpt
 
-import jax  # noqa: E402
-import numpy as np  # noqa: E402
-
-from jaxstyle import inference  # noqa: E402
-from jaxstyle.evaluation import config as eval_config  # noqa: E402
-from jaxstyle.evaluation import evaluators, protocol, runner  # noqa: E402
-from jaxstyle.training import state  # noqa: E402
-from restyle_judge import load_ckpt  # noqa: E402
-
-
-def classifier_predictions(run, ds, windows: np.ndarray) -> np.ndarray:
-    """The prototype classifier's style for each window (argmax of its logits)."""
-    model = state.merge(run.graphdefs["stylizer"], run.params["stylizer"])
-    x, m = ds.normalize(ds.windows[windows]), ds.mask[windows]
-    return np.asarray(model.style_logits(model.style_features(x, m), m)).argmax(-1)
+from jaxstyle import inference
+from jaxstyle.evaluation import config as eval_config
+from jaxstyle.evaluation import protocol
 
 
 def measure(ckpt: str, cfg, replication: int, evaluators_dir: str | None = None) -> dict:
     run = load_ckpt(ckpt)
     ds = inference.load_dataset(run, None, None)
-    folder = runner.evaluators_directory(run, ds, cfg, evaluators_dir=evaluators_dir)
-    ctx = protocol.Context(run, ds, evaluators.get_evaluators(ds, cfg, folder, False), cfg)
+    ctx = evaluation_context(run, ds, cfg, evaluators_dir)
     res, _ = protocol.transfer_replication(ctx, replication)
     row = {"mixture": (res["model"]["cra"], res["model"]["sra"])}
     if not protocol.has_named_row(run):

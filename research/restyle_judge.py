@@ -1,8 +1,8 @@
 """Restyle neutral Xia clips with walk references of every other style; judge style and action by hand features.
 
-    python bench/restyle_judge.py --ckpt runs/disentangle [--ckpt runs/xia ...] [--ckpt bundled]
-    python bench/restyle_judge.py --ckpt bundled --strength 1 --strength 1.25 --strength 1.5
-    python bench/restyle_judge.py --ckpt bundled --by-name     # also each style named alone
+    python research/restyle_judge.py --ckpt runs/disentangle [--ckpt runs/xia ...] [--ckpt bundled]
+    python research/restyle_judge.py --ckpt bundled --strength 1 --strength 1.25 --strength 1.5
+    python research/restyle_judge.py --ckpt bundled --by-name     # also each style named alone
 
 A stand-in for an outside judge that shares nothing with the project's
 networks: nearest-class-mean classifiers on hand-made posture, lean, bounce,
@@ -33,14 +33,12 @@ walk reference.
 import argparse
 import collections
 import pathlib
-import sys
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
+import numpy as np
+from common import class_means, load_ckpt, nearest_class
 
-import numpy as np  # noqa: E402
-
-from jaxstyle import inference, transfer  # noqa: E402
-from jaxstyle.data import features, preprocess, xia  # noqa: E402
+from jaxstyle import inference, transfer
+from jaxstyle.data import features, preprocess, xia
 
 
 class Judge:
@@ -55,8 +53,8 @@ class Judge:
         x = self._features(ds.windows, ds.mask)
         self.mean, self.std = x.mean(0), x.std(0) + 1e-9
         x = (x - self.mean) / self.std
-        self.centres = {name: self._means(x, labels) for name, labels in (("style", ds.style), ("action", ds.action))}
-        self.per_action = {a: self._means(x[ds.action == a], ds.style[ds.action == a]) for a in self.centres["action"]}
+        self.centres = {name: class_means(x, labels) for name, labels in (("style", ds.style), ("action", ds.action))}
+        self.per_action = {a: class_means(x[ds.action == a], ds.style[ds.action == a]) for a in self.centres["action"]}
         labels = {"style": ds.style, "action": ds.action, "style per action": ds.style}
         self.train_accuracy = {name: float(np.mean(got == labels[name])) for name, got in self._judge(x).items()}
 
@@ -64,21 +62,11 @@ class Judge:
     def _features(windows, mask):
         return np.stack(list(features.window_features(windows, mask).values()), 1)
 
-    @staticmethod
-    def _means(x, labels):
-        return {int(c): x[labels == c].mean(0) for c in np.unique(labels)}
-
-    @staticmethod
-    def _nearest(x, centres):
-        classes = sorted(centres)
-        means = np.stack([centres[c] for c in classes])
-        return np.asarray(classes)[((x[:, None] - means[None]) ** 2).sum(-1).argmin(1)]
-
     def _judge(self, x):
         """{"style", "action", "style per action"}: the class of each standardised feature row."""
-        action = self._nearest(x, self.centres["action"])
-        per_action = np.array([self._nearest(row[None], self.per_action[a])[0] for row, a in zip(x, action)])
-        return {"style": self._nearest(x, self.centres["style"]), "action": action, "style per action": per_action}
+        action = nearest_class(x, self.centres["action"])
+        per_action = np.array([nearest_class(row[None], self.per_action[a])[0] for row, a in zip(x, action)])
+        return {"style": nearest_class(x, self.centres["style"]), "action": action, "style per action": per_action}
 
     def clip_votes(self, positions: np.ndarray) -> dict[str, int]:
         """Majority style, action and style per action of a model-frame clip [F, 21, 3] (canonical windows,
@@ -87,14 +75,6 @@ class Judge:
         mask = preprocess.length_mask(lengths, self.window)
         x = (self._features(windows, mask) - self.mean) / self.std
         return {name: int(np.bincount(got).argmax()) for name, got in self._judge(x).items()}
-
-
-BUNDLED = "bundled"  # --ckpt bundled: the model that ships in jaxstyle/pretrained
-
-
-def load_ckpt(ckpt: str, branches=None) -> inference.Run:
-    """The run of a --ckpt value: a run directory, or BUNDLED for the shipped model (`branches` of it only)."""
-    return inference.load_pretrained(branches=branches) if ckpt == BUNDLED else inference.load_run(ckpt)
 
 
 STYLE_JUDGES = ("style", "style per action")

@@ -1,6 +1,6 @@
 """Acceptance run: restyle one Xia clip with a reference of every other style, and ask the style evaluator.
 
-    python bench/restyle_xia.py --ckpt runs/xia [--content neutral_01_000.bvh] [--out bench/out/restyle]
+    python research/restyle_xia.py --ckpt runs/xia [--content neutral_01_000.bvh] [--out research/out/restyle]
 
 For each style other than the content's, it runs
 ``python -m jaxstyle stylize --content C --style <style>_<same action>.bvh --render``
@@ -19,15 +19,13 @@ import re
 import sys
 import time
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
+import jax
+import numpy as np
 
-import jax  # noqa: E402
-import numpy as np  # noqa: E402
-
-from jaxstyle import cli, inference, transfer  # noqa: E402
-from jaxstyle.data import xia  # noqa: E402
-from jaxstyle.evaluation import evaluators, runner  # noqa: E402
-from jaxstyle.evaluation.config import eval_config  # noqa: E402
+from jaxstyle import cli, inference, transfer
+from jaxstyle.data import xia
+from jaxstyle.evaluation import evaluators, runner
+from jaxstyle.evaluation.config import eval_config
 
 
 def style_probabilities(run, evaluator, clip, positions, size) -> np.ndarray:
@@ -44,7 +42,7 @@ def main():
     parser.add_argument("--ckpt", default="runs/xia")
     parser.add_argument("--data", default="../shared/data/xia")
     parser.add_argument("--content", default="neutral_01_000.bvh")
-    parser.add_argument("--out", default="bench/out/restyle")
+    parser.add_argument("--out", default=str(pathlib.Path(__file__).parent / "out" / "restyle"))
     parser.add_argument("--evaluators", default=None, help="evaluator folder (default: eval.py's)")
     args = parser.parse_args()
     data = pathlib.Path(args.data)
