@@ -47,7 +47,7 @@ def main(argv):
         base = runner.load_or_evaluate(_CKPT.value, cfg, reuse=not _FRESH.value, **kwargs)
         print(report.tables(base))
         t = base["seconds"]
-        print(f"\nevaluators: " + ", ".join(f"{k} {100 * v['val_accuracy']:.1f} %" for k, v in base["evaluators"].items())
+        print("\nevaluators: " + ", ".join(f"{k} {100 * v['val_accuracy']:.1f} %" for k, v in base["evaluators"].items())
               + f" validation accuracy; time {t['total']:.0f} s (evaluators {t['evaluators']:.0f} s)")
         print(f"wrote {_CKPT.value}/metrics.json and {_CKPT.value}/report.md")
         if _COMPARE.value:

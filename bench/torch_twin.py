@@ -310,6 +310,14 @@ class ProjectionHead(nn.Module):
         return self.fc2(gelu(self.fc1(x)))
 
 
+class LabelCode(nn.Module):
+    """The label-conditioned style code: a learned code per style (jaxstyle.models.style_code.LabelCode)."""
+
+    def __init__(self, cfg):
+        super().__init__()
+        self.table = nn.Parameter(torch.zeros(cfg.num_styles, cfg.joints, cfg.dim))
+
+
 class Stylizer(nn.Module):
     def __init__(self, cfg):
         super().__init__()
@@ -319,8 +327,7 @@ class Stylizer(nn.Module):
         self.output_residual = cfg.output_residual
         self.style_head = ProjectionHead(cfg.dim) if cfg.projection_head else None
         self.content_head = ProjectionHead(cfg.dim) if cfg.projection_head else None
-        self.style_table = (nn.Parameter(torch.zeros(cfg.num_styles, cfg.joints, cfg.dim))
-                            if cfg.style_source == "label" else None)
+        self.style_code = LabelCode(cfg) if cfg.style_source == "label" else None
 
     def content_features(self, x, mask):
         cf = self.content_extractor(x, mask)
@@ -464,7 +471,7 @@ def stylizer_loss(model: Stylizer, batch: dict, cfg) -> tuple[torch.Tensor, dict
     inj = model.style_injector
     sf = model.style_extractor(x, m)
     cf = model.content_features(x, m)
-    code = model.style_table[batch["style"]] if model.style_table is not None else pool_time(sf, m)
+    code = model.style_code.table[batch["style"]] if model.style_code is not None else pool_time(sf, m)
     terms = {"recon": reconstruction(inj(cf, code, m), x, m, cfg.velocity, scale)}
     total = cfg.recon * terms["recon"]
     if cfg.style_con:

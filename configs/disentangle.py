@@ -1,4 +1,4 @@
-"""The restyling model (not the paper's): transfers the reference's style and keeps the content's action.
+"""The restyling model (not the paper's, the bundled one): transfers the reference's style, keeps the content's action.
 
     python train.py --config configs/disentangle.py --config.data_dir=../shared/data/xia   # Xia, both branches
     python train.py --config configs/disentangle.py:synthetic                             # synthetic, stylizer only, 6000 steps
@@ -7,54 +7,18 @@
 
 Default workdirs: runs/disentangle[-<arg>]. Then: python eval.py --ckpt runs/disentangle
 
-What it changes against the paper's model (configs/xia.py, configs/ablation.py:full):
-  model.content_residual  the content extractor keeps the un-normalised stream, so each joint's mean
-                          posture (a punch's guard) and the clip's amplitudes reach the content features;
-  model.injection         "residual": TADA/SADA scale and shift the content's own statistics instead
-                          of replacing them with the reference's (the paper's AdaIN puts the
-                          reference's mean posture in place of the content's);
-  model.output_residual   the stylizer outputs the content plus a learned change, so it starts from
-                          "do nothing" and every change it makes is one the losses asked for;
-  loss.pair               the content restyled with a reference of another style and action must
-                          match the same content performed in that style (synthetic: the exact
-                          rendering; Xia: the same content index and take in the other style,
-                          aligned by dynamic time warping; see jaxstyle/data/pairs.py);
-  loss.style_cycle        the style code of the result must match the reference's code;
-  loss.style_swap         a same-style window of another action must rebuild the content as well as
-                          its own code does (the code may not carry the action);
-  loss.file_units         position errors weighed as in file units (the root's drift counts fully);
-  model.style_pool        "prototype" with loss.style_class (Xia and synthetic; :unpaired keeps the
-                          per-joint code): the style code is a learned code per style, mixed by a
-                          linear style classifier's probabilities on the reference's pooled style
-                          features, so it holds what tells the styles apart and none of the
-                          reference's action or posture (on Xia it raised transfer CRA and SRA; on
-                          synthetic data, with the two settings below, it beat the per-joint code on
-                          SRA and on the error; RESULTS.md). With it, loss.style_cycle and
-                          loss.style_swap are off: one code per style leaves them nothing to teach.
-  loss.teacher_code       (synthetic) 1: the injector and the code table train on the reference's own
-                          label row, as the bound does; the classifier learns from loss.style_class
-                          alone, and transfers use its mixture (on Xia it cost SRA; RESULTS.md).
-  model.path_transform    (synthetic and the bound) the content's path on the ground is turned and
-                          stretched about its first frame by a learned 2x2 map per window before the
-                          change is added, as a style's pace and the turn of its hips at the placing
-                          frame act on the whole path (the bound's error 1.41 -> 1.23 at step 3000 by
-                          eval.py; the per-joint reference-driven model lost with it).
-  train.ema               (synthetic) a running average of the weights (decay 0.999 per step), which the
-                          run is used with: at a fixed rate the last step's weights are one draw from a
-                          trajectory that still moves (one seed's error went 1.31 -> 1.45 in its last 500
-                          steps), while the average settles (RESULTS.md).
-  model.latent_prior      "fitted" with loss.kl=1e-3 (Xia, the generator): sampling draws z from each
-                          action's Gaussian fitted to the training windows' posteriors, and the weaker
-                          KL term lets z carry the motion. With the paper's N(0, I) prior the generator
-                          decodes blurred motions of about half the real amplitude, which the residual
-                          stylizer keeps (the paper's AdaIN stylizer puts the reference's amplitude in);
-                          stylized generation then lost FID and accuracy (RESULTS.md).
-The bound (synthetic only) replaces the reference by a learned code per style label and trains on
-the exact pairs alone: how well content + target style label -> true rendering can be learned here.
-The synthetic restyling model trains 6000 steps and the bound 3000 (at the quickstart's 750 both are
-far from where they settle; the bound gains nothing past 3000, the restyling model does: at 6000 it
-meets the synthetic targets of RESULTS.md in two of three seeds with its last weights, and with the
-running average in seeds 0 and 1, seed 2 missing SRA); :unpaired keeps the 750.
+Against the paper's model (configs/xia.py): the content extractor keeps the un-normalised stream
+(model.content_residual), the injector edits the content's statistics (model.injection="residual") and
+outputs the content plus a learned change (model.output_residual); position errors count in file units
+(loss.file_units); the content restyled with another style's reference must match that content performed
+in that style (loss.pair, jaxstyle/data/pairs.py). The Xia model takes its style code from learned
+per-style prototypes (model.style_pool="prototype", loss.style_class) and samples the generator from
+each action's fitted Gaussian (model.latent_prior="fitted", loss.kl=1e-3). The synthetic model adds the
+label's row to the training code (loss.teacher_code), the root-path map (model.path_transform) and the
+running average of the weights (train.ema). :unpaired keeps the per-joint code with the style-cycle and
+swap terms and no pair loss; :bound replaces the reference by a learned code per style label (the
+supervised bound). Why each setting, and what it measured: README "Differences from the paper" and
+RESULTS.md.
 """
 
 import pathlib

@@ -1,18 +1,9 @@
 """One way to call a network on many windows: one jitted call per (network, function), fixed-size batches.
 
-``model_call(graphdef, fn)`` is ``fn(model, *args)`` jitted as ``call(states, *args)``,
-where ``states`` is the tuple of nnx states that, merged with ``graphdef``, give
-the model. It is cached per (graphdef, fn), so every caller of the same function
-of the same network shares one jitted object, which compiles once per input shape.
-
-``over_batches(call, *arrays, size=...)`` feeds the leading axis of the arrays
-to ``call`` in batches of ``size`` rows, the last one padded by repeating its
-last row, so that ``call`` sees a single shape however many rows there are.
-Without a size, the batch is ``bucket_size(rows)``: a power of two up to
-``BATCH`` (50 rows run as 64, not as 256), so a few shapes serve every count.
-A call that draws random numbers per batch (the generator's latent codes, the
-GRU evaluator's initial state) passes its size, because the draws follow the
-batches. Every batch is dispatched before any result is fetched, so the host
+``model_call`` is cached per (graphdef, fn), so every caller of the same function of the same network shares one
+jitted object, compiled once per input shape; ``over_batches`` pads the last batch, so the call sees a single shape.
+A call that draws random numbers per batch (the generator's latent codes, the GRU evaluator's initial state) passes
+its size, because the draws follow the batches. Every batch is dispatched before any result is fetched, so the host
 slices the next batch while the previous one runs.
 """
 
@@ -67,9 +58,8 @@ def over_batches(call: Callable[..., Any], *arrays: np.ndarray, size: int | None
                  key: jax.Array | None = None) -> Any:
     """call(*batch) over fixed-size batches of the arrays' leading axis, concatenated (NumPy arrays).
 
-    `call` returns an array or a pytree of arrays with the batch as leading axis.
-    With `key`, call also gets a key of its own per batch: fold_in(key, batch number).
-    `size` None: ``bucket_size`` of the row count.
+    `call` returns an array or a pytree of arrays with the batch as leading axis. With `key`, call also gets a key
+    of its own per batch: fold_in(key, batch number). `size` None: ``bucket_size`` of the row count.
     """
     n = len(arrays[0])
     if n == 0:

@@ -1,19 +1,13 @@
 """BVH files: read, write, world positions.
 
-``read`` parses any well-formed BVH file: ROOT/JOINT/End Site in any layout of
-lines and whitespace (tabs, spaces, CRLF or LF), any number of position and
-rotation channels per joint in any order, any frame rate. ``write`` writes a
-``Motion`` back with the same skeleton and channel layout, so that
-read -> write -> read gives the same values to 1e-6.
+``read`` parses any well-formed BVH file: ROOT/JOINT/End Site in any layout of lines and whitespace (tabs, spaces,
+CRLF or LF), any number of position and rotation channels per joint in any order, any frame rate; malformed input
+raises ``BVHError``. ``write`` keeps the skeleton and channel layout, so that read -> write -> read gives the same
+values to 1e-6.
 
-Malformed input raises ``BVHError`` (a ``ValueError``) whose message names the
-file and the line and says what is wrong.
-
-Conventions: Euler angles are in degrees in the file; the rotation channels of
-a joint, read left to right, compose as R = R1 @ R2 @ R3 (intrinsic). A
-joint's position channels replace its OFFSET; FK is
-``global_rot = parent_rot * local_rot`` and
-``global_pos = parent_pos + parent_rot * local_pos``.
+Conventions: Euler angles are in degrees in the file; a joint's rotation channels, read left to right,
+compose as R = R1 @ R2 @ R3 (intrinsic). A joint's position channels replace its OFFSET; FK is ``global_rot =
+parent_rot * local_rot`` and ``global_pos = parent_pos + parent_rot * local_pos``.
 """
 
 from __future__ import annotations
@@ -28,7 +22,7 @@ from typing import Sequence
 
 import numpy as np
 
-from jaxstyle import kinematics, quat
+from jaxstyle import atomic, kinematics, quat
 
 ROTATION_CHANNELS = ("Xrotation", "Yrotation", "Zrotation")
 POSITION_CHANNELS = ("Xposition", "Yposition", "Zposition")
@@ -88,6 +82,17 @@ class Motion:
             start += len(ch)
         return cols
 
+    def _joint_channels(self) -> list[tuple[str, list[int], list[tuple[int, int]]]]:
+        """Per joint: its rotation axes in file order (e.g. "zyx"), their columns, and (axis, column) of each
+        position channel."""
+        out = []
+        for ch, cols in zip(self.channels, self.channel_columns()):
+            rotations = [(name[0].lower(), int(c)) for name, c in zip(ch, cols) if name in ROTATION_CHANNELS]
+            out.append(("".join(a for a, _ in rotations), [c for _, c in rotations],
+                        [(POSITION_CHANNELS.index(name), int(c)) for name, c in zip(ch, cols)
+                         if name in POSITION_CHANNELS]))
+        return out
+
     @property
     def rotations(self) -> np.ndarray:
         """Local joint rotations as unit quaternions [F, J, 4] (wxyz, float64)."""
@@ -97,19 +102,17 @@ class Motion:
     def local_positions(self) -> np.ndarray:
         """Local joint translations [F, J, 3]: offsets, or position channels where present."""
         pos = np.broadcast_to(self.offsets, (self.num_frames,) + self.offsets.shape).copy()
-        for j, (ch, cols) in enumerate(zip(self.channels, self.channel_columns())):
-            for name, col in zip(ch, cols):
-                if name in POSITION_CHANNELS:
-                    pos[:, j, POSITION_CHANNELS.index(name)] = self.values[:, col]
+        for j, (_, _, position) in enumerate(self._joint_channels()):
+            for axis, col in position:
+                pos[:, j, axis] = self.values[:, col]
         return pos
 
     def with_animation(self, rotations: np.ndarray, root_positions: np.ndarray,
                        frame_time: float | None = None) -> "Motion":
         """A copy on the same skeleton animated by local rotations [F, J, 4] and root positions [F, 3].
 
-        Joints with position channels other than the root keep their offsets as
-        translations. Euler angles are unwrapped over time so that curves
-        have no 360° jumps.
+        Joints with position channels other than the root keep their offsets as translations. Euler angles are
+        unwrapped over time so that curves have no 360° jumps.
         """
         rotations = np.asarray(rotations, dtype=np.float64)
         root_positions = np.asarray(root_positions, dtype=np.float64)
@@ -121,22 +124,15 @@ class Motion:
             raise ValueError(f"root_positions have shape {root_positions.shape}, expected ({frames}, 3)")
         values = np.zeros((frames, self.values.shape[1]))
         rotations = quat.unroll(quat.normalize(rotations), axis=0)
-        for j, (ch, cols) in enumerate(zip(self.channels, self.channel_columns())):
-            rot_names = [c for c in ch if c in ROTATION_CHANNELS]
-            if len(rot_names) == 3:
-                order = "".join(c[0].lower() for c in rot_names)
-                euler = np.unwrap(quat.to_euler(rotations[:, j], order), axis=0)
-                for k, name in enumerate(rot_names):
-                    values[:, cols[ch.index(name)]] = np.degrees(euler[:, k])
-            elif rot_names:
+        for j, (order, rcols, position) in enumerate(self._joint_channels()):
+            if len(order) == 3:
+                values[:, rcols] = np.degrees(np.unwrap(quat.to_euler(rotations[:, j], order), axis=0))
+            elif order:
                 raise ValueError(
-                    f"joint {self.names[j]!r} has {len(rot_names)} rotation channels; "
+                    f"joint {self.names[j]!r} has {len(order)} rotation channels; "
                     "setting rotations needs 0 or 3")
-            for name, col in zip(ch, cols):
-                if name in POSITION_CHANNELS:
-                    axis = POSITION_CHANNELS.index(name)
-                    values[:, col] = (root_positions[:, axis] if self.parents[j] < 0
-                                      else self.offsets[j, axis])
+            for axis, col in position:
+                values[:, col] = root_positions[:, axis] if self.parents[j] < 0 else self.offsets[j, axis]
         return dataclasses.replace(
             self, values=values,
             frame_time=self.frame_time if frame_time is None else float(frame_time))
@@ -147,11 +143,7 @@ def _channel_rotations(motion: Motion) -> np.ndarray:
     rot = np.zeros((frames, joints, 4))
     rot[..., 0] = 1.0
     groups: dict[str, list[tuple[int, list[int]]]] = {}
-    for j, (ch, cols) in enumerate(zip(motion.channels, motion.channel_columns())):
-        rcols = [int(c) for name, c in zip(ch, cols) if name in ROTATION_CHANNELS]
-        if not rcols:
-            continue
-        order = "".join(name[0].lower() for name in ch if name in ROTATION_CHANNELS)
+    for j, (order, rcols, _) in enumerate(motion._joint_channels()):
         if len(order) == 3:
             groups.setdefault(order, []).append((j, rcols))
             continue
@@ -359,6 +351,7 @@ class _OpenJoint:
     name: str
     line: int
     seen_offset: bool = False
+    seen_channels: bool = False
 
 
 def _open_joint(tokens: _Tokens, out: dict, parent: int, line: int) -> _OpenJoint:
@@ -395,7 +388,11 @@ def _parse_joint(tokens: _Tokens, out: dict, parent: int, line: int) -> None:
             out["offsets"][joint.index] = tuple(tokens.number(f"OFFSET of joint {name!r}") for _ in range(3))
             joint.seen_offset = True
         elif upper == "CHANNELS":
+            if joint.seen_channels:
+                raise tokens.error(tline, f"joint {name!r} has a second CHANNELS line; a joint declares its "
+                                   "channels once")
             _parse_channels(tokens, out, joint.index, name)
+            joint.seen_channels = True
         elif upper == "JOINT":
             stack.append(_open_joint(tokens, out, joint.index, tline))
         elif upper == "END":
@@ -483,16 +480,12 @@ def _parse_motion(path: str, lines: Sequence[str], motion_line: int,
     if not (math.isfinite(frame_time) and frame_time > 0):
         raise BVHError(f"{path}:{number + 1}: Frame Time is {time_text}; it must be a positive number")
     first = number + 2
+    rows = [(first + k, parts) for k, line in enumerate(lines[first - 1:]) if (parts := line.split())]
     if num_channels == 0:  # a skeleton without channels: every frame is an empty line
-        return frames, frame_time, _no_channel_frames(path, lines, first, frames)
-    tokens: list[str] = []
-    count = 0
-    last_data_line = first - 1
-    for offset, line in enumerate(lines[first - 1:]):
-        parts = line.split()
-        if not parts:
-            continue
-        line_number = first + offset
+        if rows:
+            raise BVHError(f"{path}:{rows[0][0]}: motion values, but the hierarchy declares no channels")
+        return frames, frame_time, np.zeros((frames, 0))
+    for count, (line_number, parts) in enumerate(rows):
         if count >= frames:
             raise BVHError(
                 f"{path}:{line_number}: more motion lines than 'Frames: {frames}' declares "
@@ -502,56 +495,26 @@ def _parse_motion(path: str, lines: Sequence[str], motion_line: int,
             raise BVHError(
                 f"{path}:{line_number}: frame {count + 1} has {len(parts)} values, {few}: "
                 f"the hierarchy declares {num_channels} channels")
-        tokens.extend(parts)
-        count += 1
-        last_data_line = line_number
-    if count < frames:
-        where = last_data_line if count else number
-        raise BVHError(f"{path}:{where}: 'Frames: {frames}' but the file holds {count} frame lines; "
+    if len(rows) < frames:
+        where = rows[-1][0] if rows else number
+        raise BVHError(f"{path}:{where}: 'Frames: {frames}' but the file holds {len(rows)} frame lines; "
                        "it looks truncated")
     try:
-        values = np.array(tokens, dtype=np.float64).reshape(frames, num_channels)
+        values = np.array([t for _, parts in rows for t in parts], dtype=np.float64).reshape(frames, num_channels)
     except ValueError:
-        _raise_bad_value(path, lines, first)
+        for row, (line_number, parts) in enumerate(rows):
+            for k, token in enumerate(parts):
+                try:
+                    float(token)
+                except ValueError:
+                    raise BVHError(f"{path}:{line_number}: frame {row + 1} value {k + 1} is "
+                                   f"{token!r}, which is not a number") from None
         raise
     if not np.isfinite(values).all():
         row, col = np.argwhere(~np.isfinite(values))[0]
-        line_number = _data_line_number(lines, first, int(row))
-        raise BVHError(f"{path}:{line_number}: frame {row + 1} holds {values[row, col]} "
+        raise BVHError(f"{path}:{rows[row][0]}: frame {row + 1} holds {values[row, col]} "
                        f"in channel {col + 1}; motion values must be finite")
     return frames, frame_time, values
-
-
-def _no_channel_frames(path: str, lines: Sequence[str], first: int, frames: int) -> np.ndarray:
-    for offset, line in enumerate(lines[first - 1:]):
-        if line.strip():
-            raise BVHError(f"{path}:{first + offset}: motion values, but the hierarchy declares no channels")
-    return np.zeros((frames, 0))
-
-
-def _data_line_number(lines: Sequence[str], first: int, row: int) -> int:
-    seen = -1
-    for offset, line in enumerate(lines[first - 1:]):
-        if line.strip():
-            seen += 1
-            if seen == row:
-                return first + offset
-    return first
-
-
-def _raise_bad_value(path: str, lines: Sequence[str], first: int) -> None:
-    frame = 0
-    for offset, line in enumerate(lines[first - 1:]):
-        parts = line.split()
-        if not parts:
-            continue
-        frame += 1
-        for k, token in enumerate(parts):
-            try:
-                float(token)
-            except ValueError:
-                raise BVHError(f"{path}:{first + offset}: frame {frame} value {k + 1} is "
-                               f"{token!r}, which is not a number") from None
 
 
 # ----------------------------------------------------------------------------
@@ -566,19 +529,12 @@ def _fmt(x: float) -> str:
 def write(path: str | os.PathLike, motion: Motion, decimals: int = 6) -> None:
     """Writes a ``Motion`` as BVH (motion values with `decimals` decimals).
 
-    The file is written next to its destination first and moved into place,
-    so a failure never leaves a half-written file behind.
+    The file is written next to its destination first and moved into place, so a failure never leaves a half-written
+    file behind.
     """
-    path = os.fspath(path)
     text = to_text(motion, decimals)  # fails before anything is written
-    tmp = path + ".partial"
-    try:
-        with open(tmp, "w", newline="\n") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
+    with atomic.replacing(path) as tmp, open(tmp, "w", newline="\n") as f:
+        f.write(text)
 
 
 def to_text(motion: Motion, decimals: int = 6) -> str:

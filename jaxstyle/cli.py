@@ -1,24 +1,11 @@
-"""The command line for a trained run: ``python -m jaxstyle stylize|generate`` (also ``jaxstyle ...``).
+"""The command line for a trained run: ``jaxstyle stylize|generate`` (also ``python -m jaxstyle ...``).
 
-    python -m jaxstyle stylize --content IN.bvh --style REF.bvh --out OUT.bvh [--ckpt runs/xia] [--render]
-    python -m jaxstyle stylize --content IN.bvh --style-label old --out OUT.bvh
-    python -m jaxstyle generate --action walk --style REF.bvh --n 4 --out DIR [--seconds S] [--ckpt runs/xia] [--render]
+    jaxstyle stylize --content IN.bvh --style REF.bvh --out OUT.bvh [--ckpt runs/xia] [--render]
+    jaxstyle stylize --content IN.bvh --style-label old --out OUT.bvh
+    jaxstyle generate --action walk --style REF.bvh --n 4 --out DIR [--seconds S] [--ckpt runs/xia] [--render]
 
-``--style-label`` names the style instead of giving a reference clip; it needs
-a run with a learned code per style (the bundled model has one).
-
-Without ``--ckpt`` the model bundled with the package is used
-(``jaxstyle.inference.load_pretrained``). Each writes BVH on a file skeleton
-(the content's for ``stylize``, the reference's for ``generate``), the
-predicted 21-joint positions as ``.npy`` ([frames, 21, 3], in the BVH's units
-and frames), and with ``--render`` a side-by-side animation (GIF; MP4 too where
-ffmpeg is installed). ``stylize`` keeps the feet planted where the content's
-feet were (``--no-plant`` writes the prediction as it is) and prints the foot
-skate of the content, the prediction and the written BVH. Outputs are staged
-and moved into place only when everything succeeded, so a failure leaves no
-partial file behind. Bad input ends in one ``error:`` line. Compiled programs
-are kept in JAX's persistent cache (``jaxstyle.compilation``), so a
-second run starts in seconds.
+Without ``--ckpt`` the bundled model is used. Outputs (BVH on a file skeleton, the predicted positions as ``.npy``,
+renders) are staged and moved into place only when everything succeeded; bad input ends in one ``error:`` line.
 """
 
 from __future__ import annotations
@@ -107,7 +94,7 @@ def _in_style(run, style) -> str:
     from jaxstyle import transfer
     if not isinstance(style, str):
         return f"in the style of {style.path}"
-    transfer.named_code(run, style)  # an unknown name, or a run without a code per style: one clear error
+    transfer.style_code(run, style, None)  # an unknown name, or a run without a code per style: one clear error
     return f"in the style {style!r} (the run's learned code)"
 
 
@@ -152,10 +139,8 @@ def _load_run(args, branches: tuple[str, ...]):
 
 def _describe(run) -> str:
     """Which model runs: the run directory and step, or the bundled model's card note."""
-    from jaxstyle import inference
-    if (run.workdir / inference.CARD_FILE).is_file():
-        note = inference.read_card(run.workdir).get("note") or "exported model"
-        return f"model {run.workdir} (step {run.step}; {note})"
+    if run.card is not None:
+        return f"model {run.workdir} (step {run.step}; {run.card.get('note') or 'exported model'})"
     return f"run {run.workdir} (step {run.step})"
 
 

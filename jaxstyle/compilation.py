@@ -1,10 +1,9 @@
 """JAX's persistent compilation cache: compiled programs kept on disk, so the next run skips compiling them.
 
-The cache lives in ``<cache root>/xla`` (the cache root is config.cache_dir,
-$JAXSTYLE_CACHE or ~/.cache/jaxstyle, the folder of the preprocessing cache).
-It only holds compiled programs, so deleting it is always safe.
-``JAXSTYLE_XLA_CACHE=off`` switches it off (the tests do); a cache folder set
-through JAX itself (JAX_COMPILATION_CACHE_DIR) is left as it is.
+The cache lives in ``<cache root>/xla`` (the cache root is config.cache_dir, $JAXSTYLE_CACHE or ~/.cache/jaxstyle,
+the folder of the preprocessing cache). It only holds compiled programs, so deleting it is always safe.
+``JAXSTYLE_XLA_CACHE=off`` switches it off (the tests do); a cache folder set through JAX itself
+(JAX_COMPILATION_CACHE_DIR) is left as it is.
 """
 
 from __future__ import annotations
@@ -18,8 +17,8 @@ ENV = "JAXSTYLE_XLA_CACHE"
 def use_persistent_cache(cache_root: str | pathlib.Path | None = None) -> pathlib.Path | None:
     """Turns the cache on in `cache_root`/xla (the default cache root when None); returns the folder in use.
 
-    None (and no cache) when switched off or the folder cannot be made. JAX reads
-    the setting at its first compilation, so the first call of a process decides.
+    None (and no cache) when switched off or the folder cannot be made. JAX reads the setting at its first
+    compilation, so the first call of a process decides.
     """
     import jax
 

@@ -1,7 +1,7 @@
 """The default configuration; the files in configs/ start from it and override fields.
 
-Every field can be overridden on the command line, e.g.
-``--config.train.batch_size=40 --config.model.dim=32``; a misspelt field is rejected.
+Every field can be overridden on the command line, e.g. ``--config.train.batch_size=40 --config.model.dim=32``; a
+misspelt field is rejected.
 """
 
 from __future__ import annotations
@@ -114,15 +114,36 @@ REMOVED_VALUES = {"model.style_pool": "global"}
 
 def upgrade(saved: ml_collections.ConfigDict | dict, source: str = "config") -> ml_collections.ConfigDict:
     """A saved config (a run's config.json, a model card's) as this version reads it: removed options dropped
-    where they hold the value this version runs with, options added since at their defaults. ValueError
-    naming the option where the saved run used a setting this version no longer has."""
+    where they hold the value this version runs with, options added since at their defaults. ValueError naming the
+    option where the saved run used a setting this version no longer has, or one it does not know."""
     values = saved.to_dict() if isinstance(saved, ml_collections.ConfigDict) else dict(saved)
+    defaults = base_config().to_dict()
+    for section, value in values.items():
+        if section not in defaults or (isinstance(defaults[section], dict) != isinstance(value, dict)
+                                       and section != "distributed"):
+            raise ValueError(f"{source}: {section!r} is not an option this version has (written by another "
+                             "version?)")
     values = {k: dict(v) if isinstance(v, dict) else v for k, v in values.items()}
-    if isinstance(values.get("distributed"), dict):
+    if isinstance(values.get("distributed"), dict):  # the one setting that was a section
         old = values["distributed"]
         values["distributed"] = "" if not old.get("enabled") else (
-            "auto" if not old.get("coordinator_address") else
-            f"{old['coordinator_address']},{old.get('num_processes', 0)},{old.get('process_id', -1)}")
+            "auto" if not old.get("coordinator_address") or old.get("num_processes", 0) < 1 else
+            f"{old['coordinator_address']},{old['num_processes']},{old.get('process_id', -1)}")
+    _drop_removed(values, source)
+    for section, value in values.items():
+        if not isinstance(value, dict):
+            defaults[section] = value
+            continue
+        unknown = sorted(set(value) - set(defaults[section]))
+        if unknown:
+            raise ValueError(f"{source}: {', '.join(f'{section}.{k}' for k in unknown)}: not an option this "
+                             "version has (written by another version?)")
+        defaults[section].update(value)
+    return ml_collections.ConfigDict(defaults)
+
+
+def _drop_removed(values: dict, source: str) -> None:
+    """Drops the removed options from `values` (in place); ValueError where one is set otherwise than kept."""
     for name, kept in REMOVED.items():
         section, key = name.split(".")
         value = values.get(section, {}).pop(key, kept)
@@ -134,12 +155,6 @@ def upgrade(saved: ml_collections.ConfigDict | dict, source: str = "config") -> 
         if values.get(section, {}).get(key) == gone:
             raise ValueError(f"{source}: {name}={gone!r} is a setting this version no longer has; the last "
                              f"commit with it is {LAST_COMMIT_WITH_REMOVED}")
-
-    def merged(default, value):
-        if isinstance(default, dict) and isinstance(value, dict):
-            return {**default, **{k: merged(default.get(k), v) for k, v in value.items()}}
-        return value
-    return ml_collections.ConfigDict(merged(base_config().to_dict(), values))
 
 
 def record_type(name: str, section: str, extra: tuple = (), namespace: dict | None = None) -> type:

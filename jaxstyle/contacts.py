@@ -1,9 +1,7 @@
 """Foot contacts of a motion, the foot skate of a motion during them, and IK targets that plant the feet.
 
-Positions are [F, 21, 3] model joints, y up; the feet are the ankle and toe
-joints (``skeleton.FOOT_JOINTS``). A foot joint is in contact on the frames
-where it is both low (within ``HEIGHT`` of the height of its lowest 5 % of
-frames) and slow (under ``SPEED``), both relative to the skeleton's height.
+Positions are [F, 21, 3] model joints, y up. A foot joint (``skeleton.FOOT_JOINTS``) is in contact where it is both
+low (within ``HEIGHT`` of its lowest 5 % of frames) and slow (under ``SPEED``), in skeleton heights.
 """
 
 from __future__ import annotations
@@ -44,10 +42,7 @@ def detect(positions: np.ndarray, fps: float, height: float) -> np.ndarray:
 
 
 def skate(positions: np.ndarray, contact: np.ndarray, fps: float) -> float:
-    """Mean horizontal speed [units/s] of a foot joint between consecutive frames that are both in contact.
-
-    NaN when no foot joint is in contact on two consecutive frames.
-    """
+    """Mean horizontal speed [units/s] of a foot joint between consecutive frames both in contact (else NaN)."""
     feet = np.asarray(positions, np.float64)[:, FOOT][..., [0, 2]]
     steps = np.linalg.norm(np.diff(feet, axis=0), axis=-1) * fps
     both = contact[1:] & contact[:-1]
@@ -57,9 +52,8 @@ def skate(positions: np.ndarray, contact: np.ndarray, fps: float) -> float:
 def plant(positions: np.ndarray, contact: np.ndarray, fps: float) -> tuple[np.ndarray, np.ndarray]:
     """IK targets that keep the feet still during contacts, and their weights [F, 21].
 
-    Each contact of a foot joint holds it at the mean of its predicted
-    positions over the contact; around it the correction fades out linearly
-    over ``RAMP_SECONDS``. Planted targets weigh ``WEIGHT``, the rest 1.
+    A contact holds the joint at its mean predicted position over the contact; the correction fades out linearly
+    over ``RAMP_SECONDS`` around it. Planted targets weigh ``WEIGHT``, the rest 1.
     """
     positions = np.asarray(positions, np.float64)
     frames = positions.shape[0]

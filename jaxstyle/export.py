@@ -1,18 +1,9 @@
-"""Turns a training run into the bundled model: ``python -m jaxstyle.export --ckpt runs/xia``.
+"""Turns a training run into the bundled model: ``python -m jaxstyle.export --ckpt RUN_DIR [--step N] [--out DIR]``.
 
-    python -m jaxstyle.export --ckpt RUN_DIR [--step N] [--out DIR] [--note TEXT]
-
-Writes into DIR (default: ``jaxstyle/pretrained`` of this package, the model
-that ``jaxstyle stylize`` uses without ``--ckpt``):
-
-* ``params.npz``: the parameters of every trained branch, float32, no optimizer state;
-* ``card.json``: the config, the data (dataset, files, split, standardisation), the step,
-  the project version, the config fields that differ from the defaults, the run's
-  validation figures at that step (and its ``eval.py`` results when they are for that step);
-* ``skeleton.bvh``: the training skeleton in its rest pose (the output skeleton of
-  ``generate`` without a reference; no captured frame).
-
-``jaxstyle.inference.load_pretrained(DIR)`` reads it back. Bad input ends in one ``error:`` line.
+Writes into DIR (default: this package's ``jaxstyle/pretrained``, the model ``jaxstyle stylize`` uses without
+``--ckpt``) ``params.npz`` (every trained branch's parameters, float32, no optimizer state), ``card.json`` (config,
+data, split, standardisation, step, project version, config changes from the defaults, validation figures) and
+``skeleton.bvh`` (the training skeleton at rest). ``jaxstyle.inference.load_pretrained(DIR)`` reads it back.
 """
 
 from __future__ import annotations

@@ -1,13 +1,10 @@
-"""A trained run, loaded from its directory alone: networks, standardisation, labels, jitted calls.
+"""A trained model and the calls that use it.
 
-``load_run(DIR)`` reads config.json and dataset.json, restores the latest
-checkpoint (read-only) and returns a ``Run``; ``load_pretrained()`` returns the
-model bundled with the package (parameters only, see ``jaxstyle/pretrained``)
-as the same kind of ``Run``. Its methods take and return NumPy arrays:
-
-* ``stylize(content, content_mask, style, style_mask)``: standardised windows -> stylized windows;
-* ``generate(actions, key, mask=None)``: motions of the given actions (z ~ N(0, I));
-* ``style_code`` / ``inject``: the two halves of ``stylize``, so one reference can serve many windows.
+``Model`` is what is loaded: parameters, config, the dataset record (labels, standardisation, frame rate), the step
+and, for an exported model, its card. ``load_run(DIR)`` restores a training run's latest checkpoint (read-only);
+``load_pretrained()`` the model bundled with the package (or one written by ``python -m jaxstyle.export``). Both
+return a ``Run``: the model with its jitted calls, which take and return NumPy arrays of standardised windows
+(``style_code``, ``inject``, ``content_features``, ``generate``).
 """
 
 from __future__ import annotations
@@ -26,6 +23,7 @@ from flax import nnx
 from jaxstyle import batching
 from jaxstyle.config import upgrade
 from jaxstyle.models import style_code
+from jaxstyle.models.stylizer import LEGACY_PATHS
 from jaxstyle.data import dataset as dataset_lib
 from jaxstyle.data import synthetic
 from jaxstyle.training import run_files, state
@@ -33,8 +31,8 @@ from jaxstyle.training.run_files import RunError
 
 
 @dataclasses.dataclass
-class Run:
-    """The networks and metadata of one trained run."""
+class Model:
+    """The networks' parameters and the metadata of one trained model."""
 
     workdir: pathlib.Path
     config: ml_collections.ConfigDict
@@ -43,6 +41,7 @@ class Run:
     graphdefs: dict[str, nnx.GraphDef]
     params: dict[str, nnx.State]
     weights: str = "last"  # "average": the running average of the weights (train.ema); "last": the step's own
+    card: dict[str, Any] | None = None  # an exported model's card (None for a training run)
 
     @property
     def styles(self) -> list[str]:
@@ -87,10 +86,6 @@ class Run:
     def std(self) -> np.ndarray:
         return np.asarray(self.info["std"], np.float32)
 
-    @property
-    def synthetic(self) -> bool:
-        return bool(self.info.get("synthetic"))
-
     def has(self, branch: str) -> bool:
         return branch in self.params
 
@@ -107,50 +102,45 @@ class Run:
         """Canonical positions [..., J, 3] from model values."""
         return dataset_lib.denormalize(values, self.mean, self.std)
 
-    # -- jitted calls (compiled once per shape) --------------------------------
+    @property
+    def label_conditioned(self) -> bool:
+        """Whether the stylizer takes a style label instead of a reference (model.style_source "label")."""
+        return self.config.model.style_source == "label"
+
+    @property
+    def codes_per_style(self) -> bool:
+        """Whether the stylizer holds a learned code per style label (the prototype code of the bundled model,
+        and the label-conditioned bound): such a model restyles to a style named alone, without a reference."""
+        return style_code.per_style(self.config.model)
+
+
+class Run(Model):
+    """A model with its jitted calls (compiled once per shape)."""
 
     def _call(self, branch: str, fn: Callable) -> Callable:
         """fn(model, *args) of a branch's network as a jitted call of the arrays alone."""
         self.require(branch)
         return batching.bound(self.graphdefs[branch], fn, self.params[branch])
 
-    @property
-    def label_conditioned(self) -> bool:
-        """Whether the stylizer takes a style label instead of a reference (model.style_source "label")."""
-        return self.config.model.get("style_source", "reference") == "label"
-
-    def style_code(self, style: np.ndarray, mask: np.ndarray | None = None,
+    def style_code(self, style: np.ndarray | None, mask: np.ndarray | None = None,
                    labels: np.ndarray | None = None) -> np.ndarray:
-        """Per-joint style codes [B, J, D] of standardised reference windows [B, T, J, 3].
-
-        A label-conditioned stylizer ignores the windows and returns the learned
-        codes of the references' style `labels` [B].
-        """
+        """Style codes [B, J, D]: of standardised reference windows `style` [B, T, J, 3], or with `style` None
+        the learned codes of the style `labels` [B] (models with ``codes_per_style``). A label-conditioned stylizer
+        always takes the learned codes of the references' `labels`."""
         self.require("stylizer")
-        if self.label_conditioned:
+        if style is None or self.label_conditioned:
             if labels is None:
                 raise RunError(f"{self.workdir}: this stylizer is conditioned on style labels "
                                "(model.style_source='label', the supervised bound); it cannot take its "
                                "style from a reference clip")
-            return self.label_codes(labels)
+            if not self.codes_per_style:
+                raise RunError(f"{self.workdir}: this stylizer takes its style code from a reference clip only "
+                               "(the paper's per-joint code); a style named alone needs a run with a code per "
+                               "style, such as model.style_pool='prototype' (configs/disentangle.py, the bundled "
+                               "model)")
+            table = np.asarray(jax.device_get(self.params["stylizer"]["style_code"]["table"][...]))
+            return table[np.asarray(labels, np.int32)]
         return np.asarray(self._call("stylizer", _style_code)(style, _mask(mask, style)))
-
-    @property
-    def codes_per_style(self) -> bool:
-        """Whether the stylizer holds a learned code per style label (its style-code part has ``rows``: the
-        prototype code of the bundled model, and the label-conditioned bound). Such runs can restyle to a
-        style named alone, without a reference clip."""
-        return style_code.per_style(self.config.model)
-
-    def label_codes(self, labels: np.ndarray) -> np.ndarray:
-        """The learned style codes [B, J, D] of style labels [B] (runs with ``codes_per_style``)."""
-        self.require("stylizer")
-        if not self.codes_per_style:
-            raise RunError(f"{self.workdir}: this stylizer takes its style code from a reference clip only (the "
-                           "paper's per-joint code); a style named alone needs a run with a code per style, "
-                           "such as model.style_pool='prototype' (configs/disentangle.py, the bundled model)")
-        table = np.asarray(jax.device_get(self.params["stylizer"]["style_code"]["table"][...]))
-        return table[np.asarray(labels, np.int32)]
 
     def inject(self, content: np.ndarray, code: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
         """Stylized windows [B, T, J, 3] from standardised content windows and style codes [B, J, D]."""
@@ -164,21 +154,11 @@ class Run:
         """Stylized windows [B, T, J, 3] from content features CF [B, T, J, D] and style codes [B, J, D]."""
         return np.asarray(self._call("stylizer", _inject_features)(cf, code, _mask(mask, cf)))
 
-    def stylize(self, content: np.ndarray, content_mask: np.ndarray | None, style: np.ndarray,
-                style_mask: np.ndarray | None) -> np.ndarray:
-        """Content windows [B, T, J, 3] in the style of reference windows [B, T', J, 3] (standardised)."""
-        return self.inject(content, self.style_code(style, style_mask), content_mask)
-
     def generate(self, actions: np.ndarray, key: jax.Array, mask: np.ndarray | None = None) -> np.ndarray:
         """Standardised motions [B, T, J, 3] of actions [B]."""
         actions = np.asarray(actions, np.int32)
         mask = np.ones((len(actions), self.window), bool) if mask is None else mask
         return np.asarray(self._call("generator", _generate)(actions, key, mask))
-
-    def features(self, motion: np.ndarray, mask: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """Pooled style and content features [B, D] (as the contrastive losses see them, before the heads)."""
-        sf, cf = self._call("stylizer", _pooled_features)(motion, _mask(mask, motion))
-        return np.asarray(sf), np.asarray(cf)
 
 
 def check_strength(strength: float) -> float:
@@ -220,11 +200,6 @@ def _generate(model, actions, key, m):
     return model.sample(actions, key, m.shape[1], m)
 
 
-def _pooled_features(model, x, m):
-    return (model.pooled(model.style_features(x, m), m),
-            model.pooled(model.content_channels(model.content_features(x, m)), m))
-
-
 def _abstract_branches(config: ml_collections.ConfigDict, info: dict[str, Any], source: pathlib.Path,
                        only: Sequence[str] | None = None):
     """Graph definitions and parameter shapes {branch: ...} of the branches a config trains (those in `only`)."""
@@ -245,8 +220,8 @@ WEIGHTS = ("average", "last")
 def load_run(workdir: str | pathlib.Path, step: int | None = None, weights: str = "average") -> Run:
     """The run in `workdir` at its latest checkpoint (or `step`); RunError with the reason otherwise.
 
-    `weights` "average" takes the running average of the weights where the run kept one (train.ema),
-    else the step's own; "last" always the step's own.
+    `weights` "average" takes the running average of the weights where the run kept one (train.ema), else the step's
+    own; "last" always the step's own.
     """
     from jaxstyle.training.checkpoint import Checkpoints  # orbax: only runs read from checkpoints need it
     from jaxstyle.training.steps import make_optimizer
@@ -276,8 +251,8 @@ def load_run(workdir: str | pathlib.Path, step: int | None = None, weights: str 
         if step is None:
             raise RunError(f"{workdir}: holds no finished checkpoint")
         try:
-            target = _restore_target(ckpt.entries(step), abstracts, tx)
-            restored = ckpt.restore(step, target)
+            trees = {b: {"params": a, "opt_state": jax.eval_shape(tx.init, a)} for b, a in abstracts.items()}
+            restored = ckpt.restore(step, ckpt.restore_target(step, trees))
         except Exception as e:  # orbax raises several types for a tree that does not fit
             raise RunError(f"{ckpt_dir / str(step)}: the checkpoint does not match its config.json "
                            f"({type(e).__name__}: {str(e)[:200]})") from None
@@ -287,17 +262,6 @@ def load_run(workdir: str | pathlib.Path, step: int | None = None, weights: str 
     params = {b: restored[b]["ema" if average else "params"] for b in abstracts}
     return Run(workdir=workdir, config=config, info=info, step=int(restored["step"]),
                graphdefs=graphdefs, params=params, weights="average" if average else "last")
-
-
-def _restore_target(saved: dict[str, set[str]], abstracts: dict[str, nnx.State], tx) -> dict[str, Any]:
-    """The tree a checkpoint with the entries `saved` restores into: parameters, optimizer state and,
-    where the checkpoint holds it, the running average of the weights."""
-    target: dict[str, Any] = {"step": np.asarray(0, np.int64)}
-    for branch, abstract in abstracts.items():
-        target[branch] = {"params": abstract, "opt_state": jax.eval_shape(tx.init, abstract)}
-        if "ema" in saved.get(branch, ()):
-            target[branch]["ema"] = abstract
-    return target
 
 
 # -- the bundled model ---------------------------------------------------------------
@@ -343,8 +307,8 @@ def read_card(directory: str | pathlib.Path) -> dict[str, Any]:
 def load_pretrained(directory: str | pathlib.Path | None = None, branches: Sequence[str] | None = None) -> Run:
     """The bundled model (or an exported one in `directory`) as a Run that ``transfer.stylize`` accepts.
 
-    `branches` (e.g. ``("stylizer",)``) loads only those networks, which saves
-    building the others' graphs (about a second at start-up); default: all.
+    `branches` (e.g. ``("stylizer",)``) loads only those networks, which saves building the others' graphs (about a
+    second at start-up); default: all.
     """
     directory = pretrained_dir() if directory is None else pathlib.Path(directory)
     card = read_card(directory)
@@ -362,13 +326,11 @@ def load_pretrained(directory: str | pathlib.Path | None = None, branches: Seque
     params = {b: jax.tree_util.tree_map_with_path(functools.partial(_param, arrays, path, b), abstract)
               for b, abstract in abstracts.items()}
     return Run(workdir=directory, config=config, info=card["dataset"], step=int(card["step"]),
-               graphdefs=graphdefs, params=params, weights=card.get("weights", "last"))
+               graphdefs=graphdefs, params=params, weights=card.get("weights", "last"), card=card)
 
 
 # Where parameters lived in models exported before the stylizer was built from parts.
-LEGACY_NAMES = {"stylizer/style_code/table/": "stylizer/style_table/",
-                "stylizer/style_code/classifier/": "stylizer/style_classifier/",
-                "stylizer/style_injector/path/linear/": "stylizer/style_injector/path_map/"}
+LEGACY_NAMES = {"/".join(("stylizer",) + new) + "/": "/".join(("stylizer",) + old) + "/" for new, old in LEGACY_PATHS}
 
 
 def _param(arrays: dict[str, np.ndarray], source: pathlib.Path, branch: str, path, leaf) -> jax.Array:
@@ -385,14 +347,10 @@ def _param(arrays: dict[str, np.ndarray], source: pathlib.Path, branch: str, pat
     return jax.device_put(value)  # (jnp.asarray would compile a conversion for every shape)
 
 
-def dataset_spec(run: Run) -> dataset_lib.DataSpec:
-    """The data spec the run was trained on (to rebuild its dataset from the cache)."""
-    return dataset_lib.DataSpec.from_saved(run.info["spec"], str(run.workdir))
-
-
 def load_dataset(run: Run, cache_dir: str | None = None, data_dir: str | None = None) -> dataset_lib.MotionDataset:
     """The run's dataset (same files, settings and split), checked against dataset.json."""
-    spec = dataset_spec(run)
+    source = run.workdir / (CARD_FILE if run.card is not None else "dataset.json")
+    spec = dataset_lib.DataSpec.from_saved(run.info["spec"], str(source))
     if data_dir:
         spec = dataclasses.replace(spec, data_dir=str(data_dir))
     cache_dir = cache_dir or (run.config.get("cache_dir") or None)

@@ -1,11 +1,8 @@
-"""Forward kinematics over a skeleton tree, vectorised by tree depth.
+"""Forward kinematics over a skeleton tree, vectorised by tree depth, and inverse kinematics through it.
 
-``fk`` is a pure function of arrays and a static ``parents`` tuple. It handles
-every joint of one tree depth in one gather-and-multiply, so a 31-joint CMU
-skeleton costs 9 vectorised steps instead of 31 unrolled ones; under JAX the
-levels run in one ``lax.scan``, which keeps the compile time of the gradient
-to a couple of seconds (see ``bench/bench_fk.py``). Like ``quat``, it computes
-in NumPy when given only NumPy arrays.
+``fk`` handles every joint of one tree depth in one gather-and-multiply, so a 31-joint CMU skeleton costs 9
+vectorised steps instead of 31 (``bench/bench_fk.py``). Like ``quat``, it computes in NumPy when given only NumPy
+arrays.
 """
 
 from __future__ import annotations
@@ -26,8 +23,8 @@ from jaxstyle.quat import Array, _xp
 def _levels(parents: tuple[int, ...]) -> tuple[tuple[tuple[int, ...], tuple[int, ...]], ...]:
     """Groups joints by depth: for each level, (joint indices, parent slots).
 
-    Every parent of a depth-d joint has depth d-1; its slot is its position
-    within level d-1, where ``fk`` finds the parent's global transform.
+    Every parent of a depth-d joint has depth d-1; its slot is its position within level d-1, where ``fk`` finds the
+    parent's global transform.
     """
     n = len(parents)
     depth = [0] * n
@@ -44,15 +41,6 @@ def _levels(parents: tuple[int, ...]) -> tuple[tuple[tuple[int, ...], tuple[int,
         levels.append((joints, parent_slots))
         slot = {j: k for k, j in enumerate(joints)}
     return tuple(levels)
-
-
-@functools.lru_cache(maxsize=None)
-def _inverse_order(parents: tuple[int, ...]) -> tuple[int, ...]:
-    order = [j for joints, _ in _levels(parents) for j in joints]
-    inverse = [0] * len(order)
-    for position, j in enumerate(order):
-        inverse[j] = position
-    return tuple(inverse)
 
 
 def fk(local_rotations: Array, local_positions: Array, parents: Sequence[int],
@@ -95,7 +83,7 @@ def _fk_unrolled(local_rotations, local_positions, parents, xp):
         ppos = xp.take(positions[-1], slots, axis=-2)
         rotations.append(quat.mul(prot, lrot))
         positions.append(ppos + quat.mul_vec(prot, lpos))
-    inverse = xp.asarray(_inverse_order(parents))
+    inverse = xp.asarray(np.argsort([j for joints, _ in _levels(parents) for j in joints]))
     grot = xp.take(xp.concatenate(rotations, axis=-2), inverse, axis=-2)
     gpos = xp.take(xp.concatenate(positions, axis=-2), inverse, axis=-2)
     return grot, gpos
@@ -154,18 +142,6 @@ def fk_positions(local_rotations: Array, local_positions: Array,
     return fk(local_rotations, local_positions, parents, unroll=unroll)[1]
 
 
-def to_local(global_rotations: Array, parents: Sequence[int]) -> Array:
-    """Local rotations [..., J, 4] from global rotations [..., J, 4] (inverse of the rotation part of ``fk``)."""
-    xp = _xp(global_rotations)
-    parents = tuple(int(p) for p in parents)
-    parent_idx = xp.asarray([max(p, 0) for p in parents])
-    parent_rot = xp.take(global_rotations, parent_idx, axis=-2)
-    is_root = xp.asarray([p < 0 for p in parents])[:, None]
-    parent_rot = xp.where(is_root, xp.asarray([1.0, 0.0, 0.0, 0.0], dtype=global_rotations.dtype),
-                          parent_rot)
-    return quat.mul(quat.inv(parent_rot), global_rotations)
-
-
 # -- inverse kinematics -----------------------------------------------------------
 
 
@@ -216,8 +192,8 @@ def _anchors(parents: tuple[int, ...], joints: tuple[int, ...], points: np.ndarr
 def _wahba(source: np.ndarray, target: np.ndarray, weights: np.ndarray) -> np.ndarray:
     """Rotations [F, 3, 3] taking vectors source [F, K, 3] closest onto target [F, K, 3] (weights [F, K]).
 
-    A small pull towards the identity makes a single vector well posed: it is
-    turned onto its target by the shortest arc, its twist kept.
+    A small pull towards the identity makes a single vector well posed: it is turned onto its target by the shortest
+    arc, its twist kept.
     """
     b = np.einsum("fk,fki,fkj->fij", weights, target, source)
     scale = np.einsum("fk,fk->f", weights, np.linalg.norm(source, axis=-1) * np.linalg.norm(target, axis=-1))
@@ -232,12 +208,10 @@ def fit_rotations(targets: np.ndarray, init_rotations: np.ndarray, local_positio
                   weights: np.ndarray | None = None) -> np.ndarray:
     """A closed-form warm start for ``inverse_kinematics``: local rotations [F, J, 4] (NumPy).
 
-    Joint by joint from the root down, each joint's rotation is turned so that
-    the nearest targeted points below it point at their targets (the best
-    rotation of Wahba's problem, by SVD); joints below keep their local
-    rotations from `init_rotations` until their turn. Bone lengths are those of
-    the skeleton, so only the lengths of the targets are left for the
-    iterative solver to reconcile.
+    Joint by joint from the root down, each joint's rotation is turned so that the nearest targeted points below it
+    point at their targets (the best rotation of Wahba's problem, by SVD); joints below keep their local rotations
+    from `init_rotations` until their turn. Bone lengths are those of the skeleton, so only the lengths of the
+    targets are left for the iterative solver to reconcile.
     """
     parents = tuple(int(p) for p in parents)
     joints = tuple(int(j) for j in joints)
@@ -289,27 +263,19 @@ def inverse_kinematics(targets: np.ndarray, init_rotations: np.ndarray, local_po
                        smoothness: float = 0.1, prior: float = 1e-3) -> IKResult:
     """Local rotations and root positions whose FK puts joint points on the targets.
 
-    Gradient descent through ``fk`` on one whole clip at once: optax's L-BFGS
-    with line search (a warm start that already fits stays put). The bone lengths stay those
-    of the skeleton (``local_positions``); only rotations and the root
-    translation move. Rotations are free 4-vectors normalised inside FK, with
-    a penalty that keeps their length near one. The clip is padded to
-    ``bucket_frames`` frames (weight zero), so clips of similar lengths share one compile.
+    Gradient descent through ``fk`` on one whole clip at once (optax's L-BFGS with line search: a warm start that
+    already fits stays put). The bone lengths stay the skeleton's; only the rotations (free 4-vectors normalised
+    inside FK, their length held near one) and the root translation move. The clip is padded to ``bucket_frames``
+    frames (weight zero), so clips of similar lengths share one compile.
 
     Args:
-      targets: [F, K, 3] target positions.
-      init_rotations: [F, J, 4] warm start (for example ``fit_rotations`` of the content's own rotations).
-      local_positions: [F, J, 3] local translations; the root's row is the start of its trajectory.
-      parents: parent of every joint.
-      joints: for each target, the joint it belongs to.
-      points: [K, 3] the target's point in its joint's frame (zeros: the joint itself).
-      scale: a length that makes errors unitless (the skeleton's height).
-      steps: solver iterations.
-      weights: [F, K] weight of each target's squared error (default ones), e.g. more for planted feet.
-      smoothness: weight of the squared second difference over time of the rotations
-        and of the root trajectory (per unit height).
-      prior: weight of staying near the warm start (keeps twists and joints
-        without targets where the warm start had them).
+      targets [F, K, 3]; init_rotations [F, J, 4], the warm start (e.g. ``fit_rotations``);
+      local_positions [F, J, 3], the root's row the start of its trajectory; joints: each target's joint;
+      points [K, 3]: each target's point in its joint's frame (default zeros: the joint itself);
+      scale: a length that makes errors unitless (the skeleton's height); weights [F, K] of the squared
+      errors (default ones); smoothness: weight of the squared second differences over time of the
+      rotations and the root path; prior: weight of staying near the warm start (keeps twists and
+      joints without targets). Raises ValueError when the frame counts or the weights' shape disagree.
     """
     targets = np.asarray(targets, np.float32)
     frames, k = targets.shape[:2]

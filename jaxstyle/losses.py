@@ -19,10 +19,9 @@ def supervised_contrastive(features: jax.Array, labels: jax.Array, temperature: 
                            valid: jax.Array | None = None) -> jax.Array:
     """Supervised contrastive loss (Khosla et al. 2020, L_out) of features [B, D] with labels [B].
 
-    For each anchor i with at least one positive (another valid sample with
-    the same label): -1/|P(i)| sum_{p in P(i)} log softmax_{a != i}(z_i . z_a / tau)_p
-    on L2-normalised z; averaged over those anchors. `valid` [B] excludes
-    samples entirely (e.g. padding of a batch).
+    For each anchor i with at least one positive (another valid sample with the same label): -1/|P(i)| sum_{p in
+    P(i)} log softmax_{a != i}(z_i . z_a / tau)_p on L2-normalised z; averaged over those anchors. `valid` [B]
+    excludes samples entirely (e.g. padding of a batch).
     """
     z = l2_normalize(features)
     b = z.shape[0]

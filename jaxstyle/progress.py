@@ -1,14 +1,12 @@
 """The one progress bar of the project: a tqdm bar when stderr is a terminal (and asked for), else nothing.
 
-Training shows it over the steps, evaluation over each evaluator's training steps and the
-replications. Logs and files never depend on it: the callers log their own progress lines.
+Training shows it over the steps, evaluation over each evaluator's training steps and the replications. Logs and
+files never depend on it: the callers log their own progress lines.
 """
 
 from __future__ import annotations
 
 import sys
-
-from absl import logging
 
 
 class Progress:
@@ -18,11 +16,8 @@ class Progress:
                  unit: str = "step"):
         self.bar = None
         if enabled and sys.stderr.isatty():
-            try:
-                from tqdm import tqdm
-                self.bar = tqdm(total=total, initial=initial, desc=desc, unit=unit, dynamic_ncols=True)
-            except ImportError:  # tqdm is a dependency; stay quiet if it is missing
-                logging.info("tqdm is not installed: no progress bar")
+            from tqdm import tqdm
+            self.bar = tqdm(total=total, initial=initial, desc=desc, unit=unit, dynamic_ncols=True)
 
     @property
     def shown(self) -> bool:

@@ -1,18 +1,12 @@
 """Quaternion maths: wxyz on the last axis, any leading batch axes.
 
-Every function accepts NumPy or JAX arrays. Given only NumPy inputs it computes
-in NumPy (float64 stays float64, no compilation), so the data pipeline can use
-the same code as the models; given any JAX array it uses ``jax.numpy`` and is
-safe under ``jit``, ``vmap`` and ``grad``. Where a square root or an arccos
-appears, the branch that would have an infinite derivative is masked with the
-double-``where`` trick, so gradients stay finite at the identity and at 180°.
+Given only NumPy inputs a function computes in NumPy (float64 stays float64); given any JAX array it uses
+``jax.numpy`` and is safe under ``jit``, ``vmap`` and ``grad`` (square roots are masked with the double-``where``
+trick, so gradients stay finite at the identity and at 180°).
 
-Euler angles follow the BVH convention: for ``order="zyx"`` the angles
-``e[..., 0], e[..., 1], e[..., 2]`` rotate about z, y and x and compose as
-``R = Rz @ Ry @ Rx`` (intrinsic rotations, left to right). This equals SciPy's
-``Rotation.from_euler("ZYX", e)``. All 12 orders are supported: the six
-Tait-Bryan orders (``"xyz"``, ``"zyx"``, ...) and the six proper Euler orders
-(``"zxz"``, ``"yzy"``, ...).
+Euler angles follow BVH: for ``order="zyx"``, ``e[..., 0..2]`` rotate about z, y, x and compose as ``R = Rz @ Ry @
+Rx`` (intrinsic), SciPy's ``Rotation.from_euler("ZYX", e)``. Only the six Tait-Bryan orders exist: a BVH joint
+cannot repeat a channel.
 """
 
 from __future__ import annotations
@@ -25,10 +19,7 @@ import numpy as np
 Array = Any  # a numpy.ndarray or a jax.Array
 
 _AXES = {"x": 0, "y": 1, "z": 2}
-EULER_ORDERS = (
-        "xyz", "xzy", "yxz", "yzx", "zxy", "zyx",
-        "xyx", "xzx", "yxy", "yzy", "zxz", "zyz",
-)
+EULER_ORDERS = ("xyz", "xzy", "yxz", "yzx", "zxy", "zyx")
 
 
 def _xp(*arrays: Array):
@@ -82,10 +73,10 @@ def mul_vec(q: Array, v: Array) -> Array:
     return v + w * t + xp.cross(u, t)
 
 
-def _safe_norm(x: Array, axis: int = -1, keepdims: bool = True) -> Array:
-    """Euclidean norm whose gradient is finite (zero) at x = 0."""
+def _safe_norm(x: Array) -> Array:
+    """Euclidean norm [..., 1] over the last axis whose gradient is finite (zero) at x = 0."""
     xp = _xp(x)
-    sq = xp.sum(x * x, axis=axis, keepdims=keepdims)
+    sq = xp.sum(x * x, axis=-1, keepdims=True)
     positive = sq > 0
     return xp.where(positive, xp.sqrt(xp.where(positive, sq, 1.0)), 0.0)
 
@@ -140,24 +131,17 @@ def from_euler(e: Array, order: str = "zyx") -> Array:
 def to_euler(q: Array, order: str = "zyx") -> Array:
     """Euler angles [..., 3] in radians (composed in `order`) of unit quaternions [..., 4].
 
-    The first and last angles lie in (-pi, pi]; the middle one in [-pi/2, pi/2]
-    for Tait-Bryan orders and [0, pi] for proper Euler orders. At gimbal lock the
-    last angle is set to zero.
+    The first and last angles lie in (-pi, pi], the middle one in [-pi/2, pi/2]. At gimbal lock the last angle is
+    set to zero.
     """
     order = _check_order(order)
     xp = _xp(q)
     # An intrinsic sequence (a, b, c) equals the extrinsic sequence (c, b, a);
     # solve the extrinsic one (Bernardes & Viollet 2022) and reverse the angles.
     i, j, k = (_AXES[c] for c in reversed(order))
-    proper = i == k
-    if proper:
-        k = 3 - i - j
     sign = float((i - j) * (j - k) * (k - i) / 2)
     w, v = q[..., 0], [q[..., 1], q[..., 2], q[..., 3]]
-    if proper:
-        a, b, c, d = w, v[i], v[j], v[k] * sign
-    else:
-        a, b, c, d = w - v[j], v[i] + v[k] * sign, v[j] + w, v[k] * sign - v[i]
+    a, b, c, d = w - v[j], v[i] + v[k] * sign, v[j] + w, v[k] * sign - v[i]
     middle = 2.0 * xp.arctan2(xp.hypot(c, d), xp.hypot(a, b))
     half_sum = xp.arctan2(b, a)
     half_diff = xp.arctan2(d, c)
@@ -170,36 +154,19 @@ def to_euler(q: Array, order: str = "zyx") -> Array:
     locked_high = xp.abs(middle - np.pi) < eps
     first = xp.where(locked_low, 2.0 * half_sum,
                                       xp.where(locked_high, -2.0 * half_diff, half_sum - half_diff))
-    last = xp.where(locked_low | locked_high, 0.0 * first, half_sum + half_diff)
-    if not proper:
-        last = last * sign
-        middle = middle - np.pi / 2
+    last = xp.where(locked_low | locked_high, 0.0 * first, half_sum + half_diff) * sign
+    middle = middle - np.pi / 2
     first = (first + np.pi) % (2 * np.pi) - np.pi
     last = (last + np.pi) % (2 * np.pi) - np.pi
     # Extrinsic angles (first, middle, last) -> intrinsic order reversed.
     return xp.stack([last, middle, first], axis=-1)
 
 
-def to_matrix(q: Array) -> Array:
-    """Rotation matrices [..., 3, 3] of unit quaternions [..., 4]."""
-    xp = _xp(q)
-    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    xx, yy, zz = x * x, y * y, z * z
-    xy, xz, yz = x * y, x * z, y * z
-    wx, wy, wz = w * x, w * y, w * z
-    rows = [
-            xp.stack([1 - 2 * (yy + zz), 2 * (xy - wz), 2 * (xz + wy)], axis=-1),
-            xp.stack([2 * (xy + wz), 1 - 2 * (xx + zz), 2 * (yz - wx)], axis=-1),
-            xp.stack([2 * (xz - wy), 2 * (yz + wx), 1 - 2 * (xx + yy)], axis=-1),
-    ]
-    return xp.stack(rows, axis=-2)
-
-
 def from_matrix(m: Array) -> Array:
     """Unit quaternions [..., 4] (w >= 0) of rotation matrices [..., 3, 3].
 
-    Computes the four candidate solutions and keeps, per element, the one with
-    the largest diagonal term (numerically stable, no branch under jit).
+    Computes the four candidate solutions and keeps, per element, the one with the largest diagonal term
+    (numerically stable, no branch under jit).
     """
     xp = _xp(m)
     m00, m01, m02 = m[..., 0, 0], m[..., 0, 1], m[..., 0, 2]
@@ -218,26 +185,6 @@ def from_matrix(m: Array) -> Array:
     return abs(normalize(chosen))
 
 
-def slerp(a: Array, b: Array, t: Array) -> Array:
-    """Spherical interpolation between unit quaternions a and b [..., 4] at t [...] in [0, 1].
-
-    Takes the shorter arc; falls back to normalised linear interpolation where
-    the two are nearly equal, which keeps the gradient finite there.
-    """
-    xp = _xp(a, b, t)
-    t = xp.asarray(t)[..., None]
-    dot = xp.sum(a * b, axis=-1, keepdims=True)
-    b = xp.where(dot < 0, -b, b)
-    dot = xp.abs(dot)
-    near = dot > 1.0 - 1e-6
-    safe_dot = xp.where(near, 0.5, xp.clip(dot, -1.0, 1.0))
-    theta = xp.arccos(safe_dot)
-    sin_theta = xp.sin(theta)
-    wa = xp.where(near, 1.0 - t, xp.sin((1.0 - t) * theta) / sin_theta)
-    wb = xp.where(near, t, xp.sin(t * theta) / sin_theta)
-    return normalize(wa * a + wb * b)
-
-
 def between(u: Array, v: Array) -> Array:
     """The shortest-arc unit quaternions [..., 4] rotating directions u onto v [..., 3]."""
     xp = _xp(u, v)
@@ -254,9 +201,3 @@ def between(u: Array, v: Array) -> Array:
     q = xp.concatenate([w, axis], axis=-1)
     q = xp.where(opposite[..., None], xp.concatenate([0.0 * w, ortho], axis=-1), q)
     return normalize(q)
-
-
-def angle(q: Array) -> Array:
-    """Rotation angle in radians [...] of unit quaternions [..., 4] (gradient-safe)."""
-    xp = _xp(q)
-    return 2.0 * xp.arctan2(_safe_norm(q[..., 1:], keepdims=False), xp.abs(q[..., 0]))

@@ -16,7 +16,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib import animation  # noqa: E402
 
-from jaxstyle import skeleton  # noqa: E402
+from jaxstyle import atomic, skeleton  # noqa: E402
 
 _LEFT = {i for i, n in enumerate(skeleton.MODEL_NAMES) if n.startswith("Left")}
 _RIGHT = {i for i, n in enumerate(skeleton.MODEL_NAMES) if n.startswith("Right")}
@@ -70,28 +70,22 @@ def frame_strip(motions: Sequence[np.ndarray], path: str | os.PathLike,
             _setup_axis(ax, center, half, f"{label}\nframe {t}" if label else f"frame {t}")
     if suptitle:
         fig.suptitle(suptitle, fontsize=10)
-    fig.tight_layout()
-    _save_figure(fig, path)
+    save_figure(fig, path)
 
 
-def _save_figure(fig, path) -> None:
-    path = os.fspath(path)
-    tmp = path + ".partial.png"
+def save_figure(fig, path: str | os.PathLike, dpi: int = 80) -> None:
+    """Lays out and writes a figure (its format from the extension) in one piece, then closes it."""
     try:
-        fig.savefig(tmp, dpi=80)
-        os.replace(tmp, path)
+        fig.tight_layout()
+        with atomic.replacing(path, keep_suffix=True) as tmp:
+            fig.savefig(tmp, dpi=dpi)
     finally:
         plt.close(fig)
-        if os.path.exists(tmp):
-            os.remove(tmp)
 
 
 def animate(motions: Sequence[np.ndarray], path: str | os.PathLike,
             titles: Sequence[str] | None = None, fps: float = 30.0) -> list[str]:
-    """Side-by-side animation of motions; writes a GIF, and an MP4 beside it when ffmpeg exists.
-
-    Returns the paths written.
-    """
+    """Side-by-side animation of motions: a GIF, and an MP4 beside it when ffmpeg exists; the paths written."""
     motions = [np.asarray(m) for m in motions]
     frames = max(m.shape[0] for m in motions)
     fig = plt.figure(figsize=(3.2 * len(motions), 3.4))
@@ -112,23 +106,13 @@ def animate(motions: Sequence[np.ndarray], path: str | os.PathLike,
 
     fig.subplots_adjust(left=0, right=1, bottom=0, top=0.92, wspace=0)
     anim = animation.FuncAnimation(fig, update, frames=frames, interval=1000 / fps, blit=False)
-    path = os.fspath(path)
-    written = []
-    gif = os.path.splitext(path)[0] + ".gif"
-    tmp = gif + ".partial.gif"
+    writers = [(".gif", animation.PillowWriter)] + [(".mp4", animation.FFMpegWriter)] * bool(shutil.which("ffmpeg"))
+    stem, written = os.path.splitext(os.fspath(path))[0], []
     try:
-        anim.save(tmp, writer=animation.PillowWriter(fps=fps))
-        os.replace(tmp, gif)
-        written.append(gif)
-        if shutil.which("ffmpeg"):
-            mp4 = os.path.splitext(path)[0] + ".mp4"
-            tmp4 = mp4 + ".partial.mp4"
-            anim.save(tmp4, writer=animation.FFMpegWriter(fps=fps))
-            os.replace(tmp4, mp4)
-            written.append(mp4)
+        for extension, writer in writers:
+            with atomic.replacing(stem + extension, keep_suffix=True) as tmp:
+                anim.save(tmp, writer=writer(fps=fps))
+            written.append(stem + extension)
     finally:
         plt.close(fig)
-        for t in (tmp, gif + ".partial.mp4", os.path.splitext(path)[0] + ".mp4.partial.mp4"):
-            if os.path.exists(t):
-                os.remove(t)
     return written

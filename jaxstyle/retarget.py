@@ -1,11 +1,8 @@
 """Mapping a BVH skeleton onto the 21-joint model skeleton by joint names.
 
-Built-in maps cover the CMU naming (the Xia files, the CMU database) and the
-100STYLE naming. Anything else needs a user map: a JSON object from model
-joint names to joint names of the file, e.g. ``{"LeftUpLeg": "L_Thigh", ...}``.
-A value may also point part of the way along a joint's End Site bone,
-written ``"LeftWrist>end@0.27"`` (27 % of the way from LeftWrist to its End Site),
-for skeletons whose hands or feet end in End Sites rather than joints.
+Built-in maps: CMU (Xia, the CMU database) and 100STYLE; else a user map {model joint: file joint}. A value
+``"LeftWrist>end@0.27"`` means 27 % of the way from LeftWrist to its End Site, for skeletons whose hands or feet end
+in End Sites rather than joints.
 """
 
 from __future__ import annotations
@@ -101,12 +98,8 @@ def _best_builtin(names: list[str]) -> dict[str, str]:
 
 def model_points(motion: bvh.Motion, user_map: dict[str, str] | None = None,
                  source: str = "the file") -> tuple[list[int], np.ndarray]:
-    """Where each model joint sits on a file skeleton: a file joint and a point [3] in its frame.
-
-    The point is zero for a model joint mapped onto a file joint, and a
-    fraction of the End Site offset for one mapped part of the way along an
-    End Site bone. Returns (joint indices [21], points [21, 3]).
-    """
+    """(file joint indices [21], points [21, 3] in their frames) of the model joints on a file skeleton;
+    a point is zero, or the fraction of the End Site offset of an ``>end@`` mapping."""
     mapping = choose_map(list(motion.names), user_map, source)
     end_offsets: dict[int, np.ndarray] = {}
     for parent, offset in motion.end_sites:
@@ -156,9 +149,8 @@ _SIZE_CHAINS = (("LeftUpLeg", "LeftLeg", "LeftFoot"), ("RightUpLeg", "RightLeg",
 def bone_height(positions: np.ndarray) -> float:
     """Body size of [F, 21, 3] model positions from bone lengths: mean leg length plus hips-to-head.
 
-    Unlike ``skeleton_height`` it does not depend on posture (a stooped "old"
-    walk has the same bone height as a proud one), so it is the measure for
-    scaling one skeleton onto another.
+    Unlike ``skeleton_height`` it does not depend on posture (a stooped "old" walk has the same bone height as a
+    proud one), so it is the measure for scaling one skeleton onto another.
     """
     positions = np.asarray(positions, np.float64)
 

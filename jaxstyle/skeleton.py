@@ -1,9 +1,8 @@
 """Skeletons: the 31-joint Xia/CMU source skeleton and the 21-joint model skeleton.
 
-The model works on world positions of 21 joints, taken from the 31-joint CMU
-skeleton of the Xia dataset by dropping the joints whose offset to their
-parent is zero (duplicates that add no motion). Positions are computed by FK on
-all 31 joints first; then the 21 are selected (``MODEL_SOURCE_INDICES``).
+The model works on world positions of 21 joints, taken from the 31-joint CMU skeleton of the Xia dataset by dropping
+the joints whose offset to their parent is zero (duplicates that add no motion). Positions are computed by FK on all
+31 joints first; then the 21 are selected (``MODEL_SOURCE_INDICES``).
 """
 
 from __future__ import annotations
@@ -48,10 +47,3 @@ HAND_JOINTS = tuple(model_index(n) for n in ("LeftHand", "RightHand"))
 def model_edges() -> tuple[tuple[int, int], ...]:
     """(child, parent) bones of the 21-joint model skeleton."""
     return tuple((j, p) for j, p in enumerate(MODEL_PARENTS) if p >= 0)
-
-
-def check_parents(parents: tuple[int, ...]) -> None:
-    """Raises ValueError unless every parent index precedes its child."""
-    for j, p in enumerate(parents):
-        if not -1 <= p < j:
-            raise ValueError(f"joint {j} has parent {p}; parents must come before children")

@@ -1,22 +1,17 @@
 """A trained run applied to whole clips: style transfer and stylized generation, positions to BVH.
 
-The networks see fixed windows of canonically placed, standardised 21-joint
-positions at the run's frame rate and body size. This module does the rest
-for a clip of any length, frame rate, size and skeleton:
+The networks see fixed windows of canonically placed, standardised 21-joint positions at the run's frame rate and
+body size. This module does the rest for a clip of any length, frame rate, size and skeleton:
 
-1. map the file's skeleton onto the model joints (``retarget``), scale it to
-   the training body size (bone lengths, not posture), ground it, and
-   resample it to the run's frame rate;
-2. cut overlapping windows (hop of half a window), place each one as in
-   training, run the model, put each result back where its window was;
-3. blend the windows with a raised-cosine weight, so there is no seam where
-   one window hands over to the next;
-4. undo the scale, grounding and resampling: positions on the clip's own
-   frames, in its own units;
+1. map the file's skeleton onto the model joints (``retarget``), scale it to the training body size (bone
+   lengths, not posture), ground it, and resample it to the run's frame rate;
+2. cut overlapping windows (hop of half a window), place each one as in training, run the model, put each
+   result back where its window was;
+3. blend the windows with a raised-cosine weight, so there is no seam where one window hands over to the next;
+4. undo the scale, grounding and resampling: positions on the clip's own frames, in its own units;
 5. recover joint rotations on the clip's own skeleton by inverse kinematics
-   (``kinematics.inverse_kinematics``), warm-started from its own rotations
-   fitted bone by bone to the result, with the feet held still where the
-   content's feet were planted (``contacts``).
+   (``kinematics.inverse_kinematics``), warm-started from its own rotations fitted bone by bone to the result,
+   with the feet held still where the content's feet were planted (``contacts``).
 """
 
 from __future__ import annotations
@@ -135,8 +130,8 @@ def model_frame(run: Run, clip: Clip, size: float) -> ModelFrame:
 def placed_windows(positions: np.ndarray, window: int, hop: int):
     """Overlapping windows of a model-frame clip [F, 21, 3], each placed as in training.
 
-    Returns windows [N, window, 21, 3], valid lengths [N], start frames [N] and
-    each window's Placement (to put the model's output back).
+    Returns windows [N, window, 21, 3], valid lengths [N], start frames [N] and each window's Placement (to put the
+    model's output back).
     """
     out, lengths, starts, placements = [], [], [], []
     for start in preprocess.window_starts(positions.shape[0], window, hop):
@@ -178,18 +173,16 @@ def reference_code(run: Run, clip: Clip, size: float) -> np.ndarray:
     return codes.mean(axis=0)
 
 
-def named_code(run: Run, name: str) -> np.ndarray:
-    """The learned style code [21, D] of a style named alone (runs with ``Run.codes_per_style``)."""
-    if name not in run.styles:
+def style_code(run: Run, style: Clip | str, size: float | None) -> np.ndarray:
+    """The style code [21, D] of a reference clip (`size`: the training skeleton's bone height), or the
+    learned code of a style named by its label (runs with ``Run.codes_per_style``)."""
+    if not isinstance(style, str):
+        return reference_code(run, style, size)
+    if style not in run.styles:
         hint = (" (a reference clip is passed as transfer.load_clip(path))"
-                if name.lower().endswith(".bvh") or os.path.exists(name) else "")
-        raise TransferError(f"unknown style {name!r}; this run knows: {', '.join(run.styles)}{hint}")
-    return run.label_codes(np.asarray([run.styles.index(name)]))[0]
-
-
-def style_code(run: Run, style: Clip | str, size: float) -> np.ndarray:
-    """The style code [21, D] of a reference clip, or of a style named by its label."""
-    return named_code(run, style) if isinstance(style, str) else reference_code(run, style, size)
+                if style.lower().endswith(".bvh") or os.path.exists(style) else "")
+        raise TransferError(f"unknown style {style!r}; this run knows: {', '.join(run.styles)}{hint}")
+    return run.style_code(None, labels=np.asarray([run.styles.index(style)]))[0]
 
 
 def stylize_positions(run: Run, positions: np.ndarray, code: np.ndarray) -> np.ndarray:
@@ -208,13 +201,11 @@ def stylize(run: Run, content: Clip, style: Clip | str,
             strength: float = 1.0) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """The content clip in the reference's style: model-joint positions [F, 21, 3] on the content's frames.
 
-    `style` is a reference clip, or a style label of the run (``run.styles``)
-    for a run with a learned code per style (``Run.codes_per_style``, such as
-    the bundled model). `strength` moves the style code from the content's
-    own (0) to the reference's (1, the paper's transfer) and past it (above
-    1: the difference between the two styles exaggerated). Also returns the
-    model-frame views (content, result and, for a reference clip, the
-    reference; at the run's frame rate, in the content's units) for rendering.
+    `style` is a reference clip, or a style label of the run (``run.styles``) for a run with a learned code per
+    style (``Run.codes_per_style``, such as the bundled model). `strength` moves the style code from the content's
+    own (0) to the reference's (1, the paper's transfer) and past it (above 1: the difference between the two styles
+    exaggerated). Also returns the model-frame views (content, result and, for a reference clip, the reference; at
+    the run's frame rate, in the content's units) for rendering.
     """
     run.require("stylizer")
     strength = check_strength(strength)
@@ -239,12 +230,10 @@ def generate(run: Run, action: str, style: Clip | str | None, n: int, seed: int,
              size: float | None = None, frames: int | None = None) -> np.ndarray:
     """N motions [n, T, 21, 3] of an action, in the style of a reference clip or a named style when given.
 
-    T is one model window, or `frames` when given: longer motions are chained
-    from overlapping windows (``chain_windows``). A window holds the frames the
-    generator was trained on for that action (``Run.action_frames``: all of
-    them, or fewer for an action whose training clips are shorter, as Xia's
-    punches are). Positions are in the model
-    frame scaled to the reference's units (or the training units without a
+    T is one model window, or `frames` when given: longer motions are chained from overlapping windows
+    (``chain_windows``). A window holds the frames the generator was trained on for that action
+    (``Run.action_frames``: all of them, or fewer for an action whose training clips are shorter, as Xia's punches
+    are). Positions are in the model frame scaled to the reference's units (or the training units without a
     reference clip), at the run's frame rate.
     """
     run.require("generator")
@@ -272,8 +261,8 @@ def generate(run: Run, action: str, style: Clip | str | None, n: int, seed: int,
 def _sample_windows(run: Run, action: str, count: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
     """`count` standardised generator windows [count, T, 21, 3] of an action, and their mask [count, T].
 
-    The mask holds the first ``run.action_frames(action)`` frames: the generator attends to those
-    only, as it did in training for that action's windows; the frames past them are not motion.
+    The mask holds the first ``run.action_frames(action)`` frames: the generator attends to those only, as it did in
+    training for that action's windows; the frames past them are not motion.
     """
     actions = np.full((count,), run.actions.index(action), np.int32)
     mask = np.zeros((count, run.window), bool)
@@ -390,8 +379,8 @@ def continue_motion(motion: np.ndarray, candidates: np.ndarray, overlap: int, en
 def chain_windows(first: np.ndarray, candidates: np.ndarray, frames: int) -> tuple[np.ndarray, list[int]]:
     """One motion [frames, J, 3] from a first window [T, J, 3] and candidates [R, K, T, J, 3] per further window.
 
-    Windows are added until the motion is `frames` long (R >= ``continuation_rounds`` suffices);
-    also returns the first frame of each cross-fade.
+    Windows are added until the motion is `frames` long (R >= ``continuation_rounds`` suffices); also returns the
+    first frame of each cross-fade.
     """
     window = first.shape[0]
     overlap, entries = seam_overlap(window), max_entry(window)
@@ -427,11 +416,10 @@ def to_bvh(template: bvh.Motion, joints: list[int], points: np.ndarray, targets:
 
     How close it lands is measured by the caller on the file as written (see ``jaxstyle.cli``).
 
-    The warm start is `init_rotations` [F, J, 4] when given (the content's own
-    rotations), else the template's first frame turned to face each target
-    frame's heading; either is first fitted bone by bone in closed form
-    (``kinematics.fit_rotations``), then refined by ``steps`` L-BFGS iterations.
-    `weights` [F, 21] weigh the targets (e.g. planted feet, ``contacts.plant``).
+    The warm start is `init_rotations` [F, J, 4] when given (the content's own rotations), else the template's first
+    frame turned to face each target frame's heading; either is first fitted bone by bone in closed form
+    (``kinematics.fit_rotations``), then refined by ``steps`` L-BFGS iterations. `weights` [F, 21] weigh the targets
+    (e.g. planted feet, ``contacts.plant``).
     """
     frames = targets.shape[0]
     parents = template.parents_tuple

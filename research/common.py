@@ -30,7 +30,7 @@ def classifier_predictions(run: inference.Run, ds, windows: np.ndarray) -> np.nd
     """A prototype-code run's style classifier: the style of each of the dataset's `windows` (argmax of its logits)."""
     model = state.merge(run.graphdefs["stylizer"], run.params["stylizer"])
     x, m = ds.normalize(ds.windows[windows]), ds.mask[windows]
-    return np.asarray(model.style_logits(model.style_features(x, m), m)).argmax(-1)
+    return np.asarray(model.style_code.logits(model.style_features(x, m), m)).argmax(-1)
 
 
 def class_means(x: np.ndarray, labels: np.ndarray) -> dict[int, np.ndarray]:

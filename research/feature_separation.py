@@ -23,6 +23,7 @@ from jaxstyle import inference
 from jaxstyle.data import features
 from jaxstyle.evaluation import evaluators
 from jaxstyle.evaluation.config import eval_config
+from jaxstyle.training.feature_eval import stylizer_features
 
 
 def main() -> None:
@@ -33,7 +34,8 @@ def main() -> None:
     run = inference.load_run(args.ckpt, args.step)
     ds = inference.load_dataset(run)
     train, val = ds.train_indices, ds.val_indices
-    sf, cf = run.features(ds.normalized_windows(), ds.mask)
+    sf, cf = stylizer_features(run.graphdefs["stylizer"], run.params["stylizer"],
+                               ds.motion(np.arange(ds.num_windows)), ds.mask)  # L2-normalised
     print(f"{args.ckpt} step {run.step}: {len(train)} training, {len(val)} validation windows")
     for what, f, labels, names in (("style features by style", sf, ds.style, ds.styles),
                                    ("content features by action", cf, ds.action, ds.actions)):

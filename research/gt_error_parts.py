@@ -28,6 +28,7 @@ import numpy as np
 from common import classifier_predictions, error_parts, ground_truth_pairs
 
 from jaxstyle import contacts, inference
+from jaxstyle.evaluation import protocol
 
 
 def travel_by_action(ds, content, windows, truth, out, n_content, n_truth):
@@ -57,7 +58,7 @@ def skate(ds, windows, motion, content) -> float:
 def by_classifier(run, ds, content, ref, truth, mask, cf, out):
     """Prototype-code runs: the error where the classifier is right and wrong, and with the label rows."""
     right = classifier_predictions(run, ds, ref) == ds.style[ref]
-    named = run.denormalize(run.inject_features(cf, run.label_codes(ds.style[ref]), ds.mask[content]))
+    named = run.denormalize(run.inject_features(cf, run.style_code(None, labels=ds.style[ref]), ds.mask[content]))
     print(f"  style classifier right for {right.mean():.1%} of the references")
     for name, result in (("classifier's code", out), ("reference's label row", named)):
         for part, sel in (("all", np.ones_like(right)), ("classifier right", right), ("classifier wrong", ~right)):
@@ -93,7 +94,7 @@ def main():
         travel_by_action(ds, content, windows, truth, out, ds.mask[content].sum(1), ds.mask[gt].sum(1))
         print(f"  foot skate (% height/s): content {skate(ds, windows, windows, content):.2f}, "
               f"result {skate(ds, windows, out, content):.2f}")
-        if run.codes_per_style and not run.label_conditioned:
+        if protocol.has_named_row(run):
             by_classifier(run, ds, content, ref, truth, mask, cf, out)
 
 

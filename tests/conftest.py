@@ -1,6 +1,7 @@
 """Shared test set-up: two fake CPU devices (set before JAX starts) and the real-data folders."""
 
 import atexit
+import fcntl
 import os
 import shutil
 import tempfile
@@ -54,18 +55,82 @@ class TinyRun(NamedTuple):
     cache: pathlib.Path
 
 
+# -- set-ups built once for the whole session ----------------------------------------------------
+# pytest-xdist's workers share the parent of their own temporary folders (``pytest-N/popen-gw0`` and
+# ``pytest-N/popen-gw1``), so what the first worker builds there the other reads back: it waits on a file
+# lock while the first builds, instead of building the same thing again at the same time.
+
+
+def _shared_folder(tmp_path_factory) -> pathlib.Path:
+    """The folder every worker of this session sees (the session's own temporary folder without xdist)."""
+    base = tmp_path_factory.getbasetemp()
+    return base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base
+
+
+def _built_once(tmp_path_factory, name: str, build) -> pathlib.Path:
+    """``<shared folder>/<name>``, made by ``build(path)`` in the first worker that asks for it.
+
+    The marker of a finished build lies beside the folder (the folder holds only what `build` wrote); a
+    folder without it (a build that failed) is built again.
+    """
+    root = _shared_folder(tmp_path_factory)
+    path, done = root / name, root / f"{name}.done"
+    with open(root / f"{name}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)  # released when the file closes
+        if not done.exists():
+            shutil.rmtree(path, ignore_errors=True)
+            build(path)
+            done.touch()
+    return path
+
+
+def copy_run(workdir: pathlib.Path, dest: pathlib.Path) -> pathlib.Path:
+    """A copy of a run folder at `dest` (which may exist, empty), for a test that resumes or writes into it."""
+    shutil.copytree(workdir, dest, dirs_exist_ok=True)
+    return dest
+
+
 @pytest.fixture(scope="session")
 def tiny_cache(tmp_path_factory) -> pathlib.Path:
-    """One preprocessing cache for the session: each tiny data set is built once and then read back."""
-    return tmp_path_factory.mktemp("cache")
+    """One preprocessing cache for the session, shared by the workers: each tiny data set is built once
+    and then read back (an entry is moved into place only when complete, so a worker never reads half)."""
+    path = _shared_folder(tmp_path_factory) / "cache"
+    path.mkdir(exist_ok=True)
+    return path
+
+
+def _trained(tmp_path_factory, tiny_cache, name: str, **overrides) -> pathlib.Path:
+    def build(workdir):
+        from jaxstyle.training import train
+        from tiny import tiny_config
+        train(tiny_config(tiny_cache, **overrides), workdir)
+    return _built_once(tmp_path_factory, name, build)
 
 
 @pytest.fixture(scope="session")
 def tiny_run(tiny_cache, tmp_path_factory) -> TinyRun:
-    """The tiny config trained once for the session (checkpoints at steps 2 and 4); tests only read it,
-    except that evaluating it writes its metrics.json."""
-    from jaxstyle.training import train
-    from tiny import tiny_config
-    workdir = tmp_path_factory.mktemp("tiny-run")
-    train(tiny_config(tiny_cache), workdir)
-    return TinyRun(workdir, tiny_cache)
+    """The tiny config trained once for the session (checkpoints at steps 2 and 4), shared by the workers:
+    tests only read it. One that resumes it or writes into it (evaluating it writes its metrics.json)
+    works on a copy (``copy_run``)."""
+    return TinyRun(_trained(tmp_path_factory, tiny_cache, "tiny-run"), tiny_cache)
+
+
+@pytest.fixture(scope="session")
+def tiny_two_steps(tiny_cache, tmp_path_factory) -> pathlib.Path:
+    """``tiny_config(tiny_cache, train.num_steps=2)`` trained once for the session (read-only: see
+    ``two_step_run``)."""
+    return _trained(tmp_path_factory, tiny_cache, "tiny-two-steps", **{"train.num_steps": 2})
+
+
+@pytest.fixture
+def two_step_run(tiny_two_steps, tmp_path) -> pathlib.Path:
+    """``tmp_path`` holding a copy of the tiny config trained for two steps (checkpoint 2), as if the test
+    had run ``train(tiny_config(tiny_cache, **{"train.num_steps": 2}), tmp_path)`` itself."""
+    return copy_run(tiny_two_steps, tmp_path)
+
+
+@pytest.fixture(scope="session")
+def pretrained():
+    """The bundled model (``inference.load_pretrained()``), loaded once for the session; tests only read it."""
+    from jaxstyle import inference
+    return inference.load_pretrained()

@@ -303,6 +303,15 @@ def test_channel_count_larger_than_names(tmp_path):
             "unknown channel 'JOINT'.*CHANNELS count is wrong")
 
 
+def test_a_second_channels_line_in_a_joint(tmp_path):
+    # It used to replace the first one and still count both, so the frames were read with too many columns.
+    text, _ = make_bvh()
+    n = _line_of(text, "CHANNELS", nth=1)
+    lines = _lines(text)
+    lines.insert(n, lines[n - 1])
+    _expect(tmp_path, "\n".join(lines), n + 1, "joint 'Spine' has a second CHANNELS line")
+
+
 def test_bad_frame_time_and_offsets(tmp_path):
     text, _ = make_bvh()
     _expect(tmp_path, text.replace("Frame Time: 0.033333", "Frame Time: 0"),
@@ -333,7 +342,7 @@ def test_failed_write_keeps_the_existing_file(tmp_path):
     with pytest.raises(ValueError, match="NaN"):
         bvh.write(out, bad)
     assert out.read_bytes() == before
-    assert not (tmp_path / "out.bvh.partial").exists()
+    assert list(tmp_path.iterdir()) == [out]  # no scratch file left behind
 
 
 # ----------------------------------------------------------------------------

@@ -39,6 +39,10 @@ def test_a_saved_config_with_a_removed_option_reads_at_its_kept_value_and_is_ref
         upgrade(saved, "run.json")
     with pytest.raises(ValueError, match="model.style_pool='global'"):
         upgrade({"model": {"style_pool": "global"}})
+    with pytest.raises(ValueError, match="run.json: model.bogus: not an option this version has"):
+        upgrade({"model": {"bogus": 1}}, "run.json")
+    with pytest.raises(ValueError, match="run.json: 'model' is not an option"):
+        upgrade({"model": 3}, "run.json")
 
 
 def test_option_records_take_their_fields_and_defaults_from_the_config():
@@ -85,3 +89,44 @@ def test_restyling_variants(variant, dataset, generator):
 def test_unknown_variant_is_named():
     with pytest.raises(ValueError, match="'paper'.*xia, synthetic, unpaired, bound"):
         _get("disentangle", "paper")
+
+
+# The options every run sets (sizes, data, schedule, the paper's own losses) and the switches that give back
+# the paper's exact form; every other option must be used by a shipped config or the bundled model.
+INFRASTRUCTURE = {
+    "seed", "dataset", "data_dir", "cache_dir", "distributed", "data.fps", "data.window", "data.stride",
+    "data.val_fraction", "data.split_seed", "data.synthetic_contents", "data.synthetic_seed",
+    "data.synthetic_fps", "data.joint_map", "model.dim", "model.depth", "model.heads", "model.mlp_ratio",
+    "model.latent_dim", "model.decoder_bases", "model.layer_norm", "model.projection_head",
+    "loss.temperature", "loss.recon", "loss.style_con", "loss.content_con", "loss.velocity", "loss.gen_recon",
+    "loss.kl", "train.generator", "train.stylizer", "train.batch_size", "train.learning_rate", "train.grad_clip",
+    "train.num_steps", "train.log_every", "train.eval_every", "train.checkpoint_every", "train.keep_checkpoints",
+}
+
+
+def _flat(d, prefix=""):
+    out = {}
+    for k, v in d.items():
+        out.update(_flat(v, f"{prefix}{k}.") if isinstance(v, dict) else {prefix + k: v})
+    return out
+
+
+def test_every_option_beyond_the_papers_is_used_by_a_shipped_config_or_the_bundled_model():
+    import importlib.util
+    import json
+
+    from jaxstyle.config import base_config
+    from jaxstyle.inference import pretrained_dir
+    shipped = [_get("xia"), _get("quickstart")]
+    for name in ("ablation", "disentangle"):
+        spec = importlib.util.spec_from_file_location(name, CONFIGS / f"{name}.py")
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+        shipped += [_get(name, variant) for variant in module.VARIANTS]
+    values = [_flat(c.to_dict()) for c in shipped]
+    values.append(_flat(json.loads((pretrained_dir() / "card.json").read_text())["config"]))
+    defaults = _flat(base_config().to_dict())
+    assert INFRASTRUCTURE <= set(defaults)
+    unused = [k for k in defaults
+              if k not in INFRASTRUCTURE and all(v.get(k, defaults[k]) == defaults[k] for v in values)]
+    assert not unused, f"options no shipped config or the bundled model uses: {unused}"

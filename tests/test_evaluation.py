@@ -14,9 +14,9 @@ import pytest
 import scipy.linalg
 import scipy.stats
 
-from conftest import REPO
+from conftest import REPO, copy_run
 from jaxstyle.evaluation import config as eval_config_lib
-from jaxstyle.evaluation import evaluators, graph, metrics, protocol, report, runner, statistics
+from jaxstyle.evaluation import evaluators, metrics, protocol, report, runner, statistics, stgcn
 from jaxstyle import inference, skeleton
 from jaxstyle.data import cache as cache_lib
 from jaxstyle.training.run_files import RunError
@@ -196,7 +196,7 @@ def test_welch_of_different_constant_samples_is_an_infinite_t_not_a_rounding_art
 
 
 def test_spatial_partition_splits_each_joint_neighbourhood_into_root_closer_and_farther():
-    a = graph.spatial_partition()
+    a = stgcn.spatial_partition()
     assert a.shape[0] == 3 and a.shape[1:] == (skeleton.NUM_JOINTS, skeleton.NUM_JOINTS)
     adjacency = (a.sum(0) > 0)
     for child, parent in skeleton.model_edges():  # every bone connects both ways, nothing else does
@@ -205,11 +205,10 @@ def test_spatial_partition_splits_each_joint_neighbourhood_into_root_closer_and_
 
 
 def test_graph_conv_equals_the_dense_contraction_forward_and_backward():
-    from jaxstyle.evaluation import stgcn
     jnp = jax.numpy
-    parts = graph.spatial_partition()
+    parts = stgcn.spatial_partition()
     k, v, _ = parts.shape
-    table = graph.neighbours(parts)
+    table = stgcn.neighbours(parts)
     rng = np.random.default_rng(0)
     importance = jnp.asarray(rng.uniform(0.5, 2.0, parts.shape))  # the learnt edge weights
     h = jnp.asarray(rng.normal(size=(2, 3, v * k, 4)))
@@ -244,6 +243,12 @@ def _tiny_eval_config():
     cfg.stgcn.steps = 30
     cfg.stgcn.width = 0.125
     return cfg
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tiny_run, tmp_path_factory):
+    """This module's own copy of the session's tiny run (conftest): evaluating it writes into it."""
+    return tiny_run._replace(workdir=copy_run(tiny_run.workdir, tmp_path_factory.mktemp("tiny-run")))
 
 
 @pytest.fixture(scope="module")
@@ -516,8 +521,8 @@ def test_deduplicated_transfer_equals_stylizing_every_pair(tiny_run):
     ctx = protocol.Context(run, ds, {}, _tiny_eval_config())
     content, ref, target = protocol.transfer_pairs(ds, np.random.default_rng(3), 16)
     assert len(np.unique(content)) < len(content)  # each content meets every style
-    fast = protocol._stylize(ctx, content, ref)
-    direct = run.stylize(ctx.motion(content), ds.mask[content], ctx.motion(ref), ds.mask[ref])
+    fast = protocol.stylize_pairs(ctx, content, ref)
+    direct = run.inject(ctx.motion(content), run.style_code(ctx.motion(ref), ds.mask[ref]), ds.mask[content])
     assert fast.shape == direct.shape == (len(content), *ds.windows.shape[1:])
     np.testing.assert_allclose(fast, direct, **_SAME_WINDOWS)
 
@@ -561,13 +566,13 @@ def test_each_transfer_pair_is_stylized_and_scored_once_per_evaluation(evaluated
     ds = inference.load_dataset(run, str(cache))
     cfg = _tiny_eval_config()
     ctx = protocol.Context(run, ds, evaluators.get_evaluators(ds, cfg, folder, False), cfg)
-    stylize, stylized = protocol._stylize, []
+    stylize, stylized = protocol.stylize_pairs, []
 
     def counted(ctx, content, ref, named=False, size=None):
         stylized.append(len(content))
         return stylize(ctx, content, ref, named, size)
 
-    monkeypatch.setattr(protocol, "_stylize", counted)
+    monkeypatch.setattr(protocol, "stylize_pairs", counted)
     key = jax.random.key(0)
     first = protocol.transfer_pairs(ds, np.random.default_rng(3), 16)[:2]
     second = protocol.transfer_pairs(ds, np.random.default_rng(4), 16)[:2]
@@ -596,7 +601,7 @@ def test_transfer_strength_blends_each_contents_own_code_with_the_references(tin
     code = run.style_code(ctx.motion(ref), ds.mask[ref])
     for strength in (0.0, 1.0, 1.5):
         cfg.strength = strength
-        got = protocol._stylize(ctx, content, ref)
+        got = protocol.stylize_pairs(ctx, content, ref)
         want = run.inject(ctx.motion(content), own + strength * (code - own), ds.mask[content])
         np.testing.assert_allclose(got, want, **_SAME_WINDOWS)
     cfg.strength = -1.0
@@ -618,10 +623,10 @@ def test_a_prototype_run_also_gets_the_style_named_row(evaluated, tiny_run, tmp_
     cfg = _tiny_eval_config()
     ctx = protocol.Context(run, ds, evaluators.get_evaluators(ds, cfg, folder, False), cfg)
     content, ref, target = protocol.transfer_pairs(ds, np.random.default_rng(1000), 16)
-    named = protocol._stylize(ctx, content, ref, named=True)
-    want = run.inject(ctx.motion(content), run.label_codes(ds.style[ref]), ds.mask[content])
+    named = protocol.stylize_pairs(ctx, content, ref, named=True)
+    want = run.inject(ctx.motion(content), run.style_code(None, labels=ds.style[ref]), ds.mask[content])
     np.testing.assert_allclose(named, want, **_SAME_WINDOWS)
-    assert not np.allclose(named, protocol._stylize(ctx, content, ref), atol=1e-3)
+    assert not np.allclose(named, protocol.stylize_pairs(ctx, content, ref), atol=1e-3)
 
     rows, _ = protocol.transfer_replication(ctx, 0)
     assert sorted(rows) == ["model", "named", "no_transfer", "real"]
@@ -708,7 +713,7 @@ def test_evaluators_trained_together_equal_each_trained_alone(tiny_run):
 def test_a_synthetic_run_of_an_older_generator_is_told_to_retrain(tiny_run):
     import dataclasses
     run = inference.load_run(tiny_run.workdir)
-    assert run.synthetic
+    assert run.info["synthetic"]
     stale = dataclasses.replace(run, info={**run.info, "key": "0123abcd"})
     with pytest.raises(RunError, match="embedded synthetic data has changed since this run was trained "
                                                   r"\(generator version \d+; cache key \w+ vs 0123abcd\); retrain the run"):

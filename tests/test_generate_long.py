@@ -3,15 +3,10 @@
 import numpy as np
 import pytest
 
-from jaxstyle import inference, retarget, skeleton, transfer
+from jaxstyle import retarget, skeleton, transfer
 from jaxstyle.data import preprocess, synthetic
 
 SECONDS = 10.0
-
-
-@pytest.fixture(scope="module")
-def pretrained():
-    return inference.load_pretrained()
 
 
 def _speed(motion: np.ndarray) -> np.ndarray:

@@ -141,12 +141,18 @@ def test_fk_gradient_is_finite_at_identity_and_half_turn(angle):
     assert np.abs(np.asarray(g)).sum() > 0
 
 
-def test_to_local_inverts_global_rotations():
+def _to_local(global_rotations, parents):
+    """Each joint's rotation relative to its parent's (roots keep theirs): the inverse of fk's rotations."""
+    return np.stack([g if p < 0 else quat.mul(quat.inv(global_rotations[..., p, :]), g)
+                     for p, g in zip(parents, np.moveaxis(global_rotations, -2, 0))], axis=-2)
+
+
+def test_global_rotations_compose_the_parents():
     rng = np.random.default_rng(5)
     euler, offsets, root = _random_pose(rng, 4, 21)
     rot, lpos = _local(euler, offsets, root)
     grot, _ = kinematics.fk(rot, lpos, PARENTS)
-    back = kinematics.to_local(grot, PARENTS)
+    back = _to_local(grot, PARENTS)
     d = np.minimum(np.abs(back - rot).max(-1), np.abs(back + rot).max(-1))
     assert d.max() < 1e-10
 
@@ -162,7 +168,7 @@ def _skeletons(draw):
     """(parents, rotation orders) of a random forest: every parent listed before its child."""
     joints = draw(st.integers(1, 12))
     parents = [-1] + [draw(st.integers(-1 if j > 1 else 0, j - 1)) for j in range(1, joints)]
-    orders = [draw(st.sampled_from(quat.EULER_ORDERS[:6])) for _ in range(joints)]
+    orders = [draw(st.sampled_from(quat.EULER_ORDERS)) for _ in range(joints)]
     return tuple(parents), orders
 
 
@@ -192,5 +198,5 @@ def test_property_fk_matches_reference_and_keeps_bone_lengths(skel, frames, seed
             np.testing.assert_allclose(got[:, j] - got[:, p], quat.mul_vec(grot[:, p], lpos[:, j]), atol=1e-9)
             np.testing.assert_allclose(np.linalg.norm(got[:, j] - got[:, p], axis=-1),
                                        np.linalg.norm(offsets[j]), rtol=1e-9)
-    _, again = kinematics.fk(kinematics.to_local(grot, parents), lpos, parents)
+    _, again = kinematics.fk(_to_local(grot, parents), lpos, parents)
     np.testing.assert_allclose(again, got, atol=1e-9 * max(1.0, np.abs(got).max()))

@@ -8,11 +8,6 @@ from jaxstyle.cli import main
 from jaxstyle.training.run_files import RunError
 
 
-@pytest.fixture(scope="module")
-def pretrained():
-    return inference.load_pretrained(branches=("stylizer", "generator"))
-
-
 @pytest.fixture
 def punch(xia_dir):
     return transfer.load_clip(xia_dir / "neutral_18_000.bvh")
@@ -22,7 +17,7 @@ def test_a_named_style_is_the_runs_learned_code_for_that_label(pretrained, punch
     assert pretrained.codes_per_style
     table = np.asarray(pretrained.params["stylizer"]["style_code"]["table"][...])
     old = pretrained.styles.index("old")
-    np.testing.assert_array_equal(transfer.named_code(pretrained, "old"), table[old])
+    np.testing.assert_array_equal(transfer.style_code(pretrained, "old", None), table[old])
 
     result, views = transfer.stylize(pretrained, punch, "old")
     size = transfer.training_size(pretrained)

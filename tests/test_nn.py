@@ -8,7 +8,7 @@ import pytest
 from flax import nnx
 
 from jaxstyle import nn
-from jaxstyle.nn.instance_norm import JOINTS, TIME
+from jaxstyle.nn.layers import JOINTS, TIME
 
 B, T, J, D = 3, 8, 5, 16
 

@@ -159,7 +159,8 @@ def test_label_conditioned_stylizer_takes_its_code_from_the_style_label():
     graphdef, params = state.create("stylizer", cfg, 0)
     from flax import nnx
     model = nnx.merge(graphdef, params)
-    assert model.style_code.per_style and model.style_code.table[...].shape == (8, 21, 16)
+    from jaxstyle.models import style_code
+    assert style_code.per_style(cfg) and model.style_code.table[...].shape == (8, 21, 16)
     batch = _batch()
     x, m = batch["motion"], batch["mask"]
     _, terms = stylizer_loss(graphdef, params, batch, jax.random.key(0), LossConfig(pair=1.0, velocity=0.0))
@@ -207,17 +208,9 @@ def test_training_with_the_restyle_losses_logs_their_terms(tiny_cache, tmp_path)
     from jaxstyle import inference
     run = inference.load_run(tmp_path / "run")
     x = np.random.default_rng(0).normal(size=(2, run.window) + run.mean.shape).astype(np.float32)
-    y = run.stylize(x, None, x[::-1], None)
+    y = run.inject(x, run.style_code(x[::-1]))
     assert y.shape == x.shape and np.isfinite(y).all()
     assert run.style_code(x).shape == (2,) + run.mean.shape[:1] + (int(config.model.dim),)
-
-
-def _prototype_with_adversary():
-    """A small prototype-code stylizer with the action adversary, and a batch for it."""
-    cfg = ModelConfig(frames=8, dim=16, depth=1, heads=2, latent_dim=8, num_styles=2, style_pool="prototype",
-                      action_adversary=True)
-    graphdef, params = state.create("stylizer", cfg, 0)
-    return graphdef, params, _batch()
 
 
 def test_prototype_code_is_the_style_table_mixed_by_the_classifiers_probabilities():

@@ -70,9 +70,8 @@ def test_training_writes_its_outputs_and_losses_fall(cache, tmp_path):
     assert saved["model"]["dim"] == 16 and saved["dataset"] == "synthetic"
 
 
-def test_resume_is_bit_identical(tiny_run, tmp_path):
-    straight, cache, resumed = tiny_run.workdir, tiny_run.cache, tmp_path / "resumed"  # straight: 4 steps
-    train(tiny_config(cache, **{"train.num_steps": 2}), resumed)
+def test_resume_is_bit_identical(tiny_run, two_step_run):
+    straight, cache, resumed = tiny_run.workdir, tiny_run.cache, two_step_run  # straight: 4 steps
     assert Checkpoints(resumed, read_only=True).latest_step() == 2
     train(tiny_config(cache), resumed)  # same workdir: continues from step 2
     a, b = _restore(straight, 4), _restore(resumed, 4)
@@ -82,8 +81,7 @@ def test_resume_is_bit_identical(tiny_run, tmp_path):
         np.testing.assert_array_equal(np.asarray(x), np.asarray(y))
 
 
-def test_nan_loss_stops_training_and_keeps_the_last_good_checkpoint(cache, tmp_path):
-    train(tiny_config(cache, **{"train.num_steps": 2}), tmp_path)
+def test_nan_loss_stops_training_and_keeps_the_last_good_checkpoint(cache, two_step_run, tmp_path):
     before = _restore(tmp_path, 2)
     config = tiny_config(cache, **{"train.num_steps": 8, "train.learning_rate": 1e30, "train.grad_clip": 0.0,
                                    "train.checkpoint_every": 100})
@@ -96,14 +94,12 @@ def test_nan_loss_stops_training_and_keeps_the_last_good_checkpoint(cache, tmp_p
         np.testing.assert_array_equal(np.asarray(x), np.asarray(y))
 
 
-def test_incompatible_config_is_refused_on_resume(cache, tmp_path):
-    train(tiny_config(cache, **{"train.num_steps": 2}), tmp_path)
+def test_incompatible_config_is_refused_on_resume(cache, two_step_run, tmp_path):
     with pytest.raises(TrainingError, match=r"incompatible config: model.dim: 16 -> 32.*new --workdir"):
         train(tiny_config(cache, **{"train.num_steps": 4, "model.dim": 32}), tmp_path)
 
 
-def test_a_run_from_before_an_option_existed_resumes_with_that_option_at_its_default(cache, tmp_path):
-    train(tiny_config(cache, **{"train.num_steps": 2}), tmp_path)
+def test_a_run_from_before_an_option_existed_resumes_with_that_option_at_its_default(cache, two_step_run, tmp_path):
     path = tmp_path / "config.json"
     saved = json.loads(path.read_text())
     del saved["model"]["latent_prior"]  # as written before model.latent_prior was added
@@ -239,10 +235,9 @@ def test_a_bad_average_is_refused_before_any_work(cache, tmp_path):
     assert not (tmp_path / "config.json").exists()
 
 
-def test_an_average_switched_on_and_off_while_resuming_leaves_the_steps_alone(tiny_run, tmp_path):
+def test_an_average_switched_on_and_off_while_resuming_leaves_the_steps_alone(tiny_run, two_step_run, tmp_path):
     """Steps 0-1 without train.ema, 2-3 with it (it starts from the step-2 weights), 4-5 without."""
     from jaxstyle.training.run_files import RunError
-    train(tiny_config(tiny_run.cache, **{"train.num_steps": 2}), tmp_path)
     train(tiny_config(tiny_run.cache, **{"train.ema": 0.5}), tmp_path)
     assert Checkpoints(tmp_path, read_only=True).entries(4) == {b: {"params", "opt_state", "ema"}
                                                                  for b in state.BRANCHES}
@@ -470,3 +465,29 @@ def test_fitted_latent_prior_is_written_at_every_checkpoint_and_changes_no_train
     assert len(fitted) == len(list(nnx.to_flat_state(normal)))
     for k, v in nnx.to_flat_state(normal):
         np.testing.assert_array_equal(np.asarray(v[...]), np.asarray(fitted[k][...]), err_msg=str(k))
+
+
+def test_a_checkpoint_from_before_the_stylizer_parts_restores_under_todays_names(tmp_path):
+    """Parameters saved as style_table / style_classifier / path_map come back as style_code/... and path/linear,
+    in the weights, their running average and Adam's moments alike."""
+    from jaxstyle.models.stylizer import LEGACY_PATHS
+    from jaxstyle.training.checkpoint import _moved
+    cfg = ModelConfig(frames=8, dim=16, depth=1, heads=2, latent_dim=8, style_pool="prototype",
+                      output_residual=True, path_transform=True)
+    params = state.create("stylizer", cfg, 0)[1]
+    tx = optax.chain(optax.clip_by_global_norm(1.0), optax.adam(1e-3))
+    today = {"step": np.asarray(3, np.int64), "stylizer": {"params": params, "opt_state": tx.init(params),
+                                                             "ema": params}}
+    then = _moved(today, list(LEGACY_PATHS))
+    assert {"style_table", "style_classifier"} <= set(then["stylizer"]["params"])
+    assert "path_map" in then["stylizer"]["params"]["style_injector"]
+    saved = Checkpoints(tmp_path)
+    saved.save(3, then)
+    saved.close()
+    ckpt = Checkpoints(tmp_path, read_only=True)
+    target = ckpt.restore_target(3, {"stylizer": {"params": params, "opt_state": tx.init(params)}})
+    restored = ckpt.restore(3, target)
+    ckpt.close()
+    assert jax.tree.structure(restored["stylizer"]) == jax.tree.structure(today["stylizer"])
+    for a, b in zip(jax.tree.leaves(today["stylizer"]), jax.tree.leaves(restored["stylizer"])):
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))

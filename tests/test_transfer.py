@@ -61,7 +61,7 @@ def test_ik_warm_started_at_the_answer_stays_there(tolerance=3e-4):
     height = retarget.skeleton_height(targets)
     args = (targets, motion.rotations, motion.local_positions, motion.parents_tuple, joints, points)
     exact = kinematics.inverse_kinematics(*args, scale=height, steps=100, smoothness=0.0, prior=0.0)
-    assert exact.errors.max() / height < tolerance  # Adam's first steps have a fixed size: it wanders a little
+    assert exact.errors.max() / height < tolerance
     np.testing.assert_allclose(exact.root_positions, motion.local_positions[:, 0], atol=tolerance * height)
     smoothed = kinematics.inverse_kinematics(*args, scale=height, steps=100)
     assert smoothed.errors.max() / height < 5e-3  # the default smoothing costs little fit

@@ -1,16 +1,11 @@
-"""Dataset summary: clips and frames per style x action, and the split.
-
-    python -m jaxstyle.data ../shared/data/xia
-    python -m jaxstyle.data MY_FOLDER            (labels.csv, or 100STYLE file names)
-    python -m jaxstyle.data synthetic
-"""
+"""Dataset summary: clips and frames per style x action, and the split."""
 
 import argparse
 import pathlib
 import sys
 
 from jaxstyle.data import folder
-from jaxstyle.data.dataset import DataSpec, load
+from jaxstyle.data.dataset import DataSpec, load, summary_table
 from jaxstyle.data.files import DataError
 
 
@@ -55,7 +50,7 @@ def main(argv=None) -> int:
     if spec.dataset == "folder":
         labels = pathlib.Path(spec.data_dir) / folder.LABELS_FILE
         print(f"labels from {labels if labels.is_file() else '100STYLE file names'}")
-    print(ds.summary())
+    print(summary_table(ds))
     return 0
 
 

@@ -1,12 +1,8 @@
-"""The preprocessing cache: arrays keyed by a hash of the inputs and the config.
+"""The preprocessing cache: a folder ``<cache_dir>/<dataset>-<key>/`` per hash of inputs and config.
 
-A cache entry is a folder ``<cache_dir>/<dataset>-<key>/`` holding
-``clip_frames.npy`` (the concatenated clip frames, read memory-mapped, so a
-large dataset is not loaded into memory), ``arrays.npz`` (labels, window
-index, split, standardisation; small), the split as ``train.txt`` and
-``val.txt`` (one file name per line) and ``inputs.json`` (what the key was
-computed from). The key changes whenever an input file, a preprocessing field
-or the preprocessing code version changes, so a stale entry is never read.
+It holds ``clip_frames.npy`` (read memory-mapped), ``arrays.npz`` (labels, window index, split, standardisation),
+``train.txt``/``val.txt`` and ``inputs.json`` (what the key was computed from). The key covers every input file,
+preprocessing field and the code version, so a stale entry is never read.
 """
 
 from __future__ import annotations
@@ -20,6 +16,8 @@ import tempfile
 from typing import Any
 
 import numpy as np
+
+from jaxstyle import atomic
 
 ARRAYS = "arrays.npz"
 FRAMES = "clip_frames.npy"
@@ -115,25 +113,9 @@ def save(entry: pathlib.Path, arrays: dict[str, np.ndarray], frames: FrameSink, 
     frames.close()
     header = {"descr": np.lib.format.dtype_to_descr(np.dtype(np.float32)), "fortran_order": False,
               "shape": (frames.rows,) + tuple(frames.row_shape)}
-    _write_replacing(entry / FRAMES, lambda f: _npy_from_raw(f, header, frames.path))
+    with atomic.replacing(entry / FRAMES) as tmp, open(tmp, "wb") as f, open(frames.path, "rb") as raw:
+        np.lib.format.write_array_header_1_0(f, header)
+        shutil.copyfileobj(raw, f, 1 << 24)
     frames.discard()
-    _write_replacing(entry / ARRAYS, lambda f: np.savez(f, **arrays))
-
-
-def _npy_from_raw(f, header: dict[str, Any], raw: pathlib.Path) -> None:
-    np.lib.format.write_array_header_1_0(f, header)
-    with open(raw, "rb") as source:
-        shutil.copyfileobj(source, f, 1 << 24)
-
-
-def _write_replacing(path: pathlib.Path, write) -> None:
-    """Writes a file through a scratch file beside it, moved into place only when complete."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=path.suffix + ".partial")
-    os.close(fd)
-    try:
-        with open(tmp, "wb") as f:
-            write(f)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
+    with atomic.replacing(entry / ARRAYS) as tmp, open(tmp, "wb") as f:
+        np.savez(f, **arrays)

@@ -1,12 +1,7 @@
 """Datasets of motion windows: the Xia files, a labelled folder of your own, or the embedded synthetic set.
 
-``load(spec)`` returns a ``MotionDataset``: the canonically placed clips of
-the 21 model joints, the windows cut from them (on the fly, by clip and start
-frame), labels and their names, the file-level split and the standardisation
-statistics of the training split. The arrays are cached (see
-``jaxstyle.data.cache``; the clip frames memory-mapped), so a second call
-with the same inputs and settings starts in well under a second, and memory
-grows with the clips' frames, not with windows x window length.
+``load(spec)`` returns a ``MotionDataset``, cached (``jaxstyle.data.cache``): memory grows with the clips' frames,
+not with windows x window length, since windows are cut on the fly.
 """
 
 from __future__ import annotations
@@ -66,7 +61,10 @@ def _spec_from_saved(cls, saved: dict[str, Any], source: str = "dataset.json") -
         if value != kept:
             raise DataError(f"{source}: data.{key}={value!r} is a setting this version no longer has (only "
                             f"{kept!r}); the last commit with it is {LAST_COMMIT_WITH_REMOVED}")
-    return cls(**saved)
+    try:
+        return cls(**saved)
+    except TypeError as e:  # a field this version does not know
+        raise DataError(f"{source}: the saved data settings are not ones this version can read ({e})") from None
 
 
 _BASE = base_config()
@@ -80,9 +78,7 @@ DataSpec = record_type("DataSpec", "data", extra=(("dataset", str, _BASE.dataset
 class WindowView:
     """The windows of a dataset, cut from the clip frames when indexed: ``view[idx]`` is [n, T, J, 3] float32.
 
-    The leading index takes what NumPy takes (an int, a slice, an integer or
-    boolean array); further indices apply to the cut windows, so
-    ``view[k, :n]`` and ``view[:, :, joint]`` work as on an array.
+    The leading index takes what NumPy takes; further indices apply to the cut windows, as on an array.
     ``np.asarray(view)`` cuts every window (for small datasets only).
     """
 
@@ -137,16 +133,11 @@ class WindowView:
 class MotionDataset:
     """Preprocessed clips, their windows, labels and the split.
 
-    Window arrays (N windows of T frames, J = 21 joints):
-      windows [N, T, J, 3] canonical positions (file units, not standardised),
-      cut from the clip frames when indexed (a ``WindowView``);
-      mask [N, T], lengths [N], style [N], action [N], window_clip [N], window_start [N].
-    Clip arrays (C clips): clip_names, clip_style, clip_action, clip_group (the
-      synthetic content id; -1 for real data), clip_is_val, and clip_frames
-      (concatenated canonical positions, memory-mapped) with clip_offsets [C + 1].
-    styles, actions: the label names (style id s is styles[s]); the dataset's own.
-    mean, std [J, 3]: standardisation statistics of the training windows in the
-      model's representation (``spec.representation``, see ``normalize``).
+    windows [N, T, J, 3]: canonical positions (file units, not standardised; a ``WindowView``), with mask [N, T] and
+    per-window lengths, style, action, window_clip, window_start [N]. Per clip (C): names, style, action, group (the
+    synthetic content id; -1 for real data), is_val, and clip_frames (concatenated, memory-mapped) with clip_offsets
+    [C + 1]. styles, actions: the label names. mean, std [J, 3]: statistics of the training windows in
+    the model's representation (see ``normalize``).
     """
 
     spec: DataSpec
@@ -213,14 +204,6 @@ class MotionDataset:
     def motion(self, indices: np.ndarray) -> np.ndarray:
         """Model inputs [n, T, J, 3] of windows `indices` (standardised), cut from the clips."""
         return self.normalize(self.windows[np.asarray(indices)])
-
-    def normalized_windows(self) -> np.ndarray:
-        """Model inputs of every window (all in memory: for small datasets; else use ``motion``)."""
-        return self.normalize(np.asarray(self.windows))
-
-    def summary(self) -> str:
-        """A table of clips and frames per style x action, and the split sizes."""
-        return summary_table(self)
 
 
 def normalize(positions, mean, std):
@@ -403,20 +386,14 @@ def summary_table(ds: MotionDataset) -> str:
              f"{ds.num_windows} windows of {ds.spec.window} frames (stride {ds.spec.stride})",
              "clips (frames) per style x action:",
              " " * width + "".join(f"{a:>{col}}" for a in ds.actions) + f"{'total':>{col}}"]
-    for s, style in enumerate(ds.styles):
-        row = []
-        for a in range(len(ds.actions)):
-            sel = (ds.clip_style == s) & (ds.clip_action == a)
-            row.append(f"{int(sel.sum())} ({int(frames[sel].sum())})" if sel.any() else "-")
-        sel = ds.clip_style == s
-        row.append(f"{int(sel.sum())} ({int(frames[sel].sum())})")
+
+    def cell(sel, empty="-"):
+        return f"{int(sel.sum())} ({int(frames[sel].sum())})" if sel.any() else empty
+
+    for s, style in enumerate((*ds.styles, "total")):
+        in_row = ds.clip_style == s if s < len(ds.styles) else np.ones(len(frames), bool)
+        row = [cell(in_row & (ds.clip_action == a)) for a in range(len(ds.actions))] + [cell(in_row, "0 (0)")]
         lines.append(f"{style:<{width}}" + "".join(f"{x:>{col}}" for x in row))
-    tot = []
-    for a in range(len(ds.actions)):
-        sel = ds.clip_action == a
-        tot.append(f"{int(sel.sum())} ({int(frames[sel].sum())})" if sel.any() else "-")
-    tot.append(f"{len(ds.clip_names)} ({int(frames.sum())})")
-    lines.append(f"{'total':<{width}}" + "".join(f"{x:>{col}}" for x in tot))
     missing = [a for i, a in enumerate(ds.actions) if not (ds.clip_action == i).any()]
     if missing:
         lines.append(f"actions with no clips: {', '.join(missing)}")

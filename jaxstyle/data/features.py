@@ -1,8 +1,5 @@
-"""Hand-made summary features of motion windows (posture, bounce, arm swing, speed, ...).
-
-Used to check that the synthetic classes are not separable by one number, and
-as a simple baseline in benchmarks. Each feature is one number per window.
-"""
+"""Hand-made summary features of motion windows, one number each: a baseline, and the check that the
+synthetic classes are not separable by one number."""
 
 from __future__ import annotations
 

@@ -12,10 +12,9 @@ class DataError(ValueError):
 
 def bvh_paths(data_dir: str | os.PathLike, expected: str, recursive: bool = False
               ) -> tuple[pathlib.Path, list[pathlib.Path]]:
-    """The folder and its .bvh files (sorted; with `recursive`, in subfolders too).
+    """The folder and its sorted .bvh files (with `recursive`, in subfolders too).
 
-    DataError if no folder is given, it is missing, is a file or holds no
-    .bvh file; `expected` says in the message what the folder should hold.
+    DataError if the folder is not given, missing, a file or without .bvh files; the message says `expected`.
     """
     if not data_dir:
         raise DataError(f"no data folder given: set --config.data_dir=PATH to a folder of {expected}")

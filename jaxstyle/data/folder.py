@@ -1,18 +1,8 @@
-"""A folder of your own labelled BVH files, on any skeleton that maps onto the model.
+"""A folder of your own labelled BVH files (README, "Your own data"): ``labels.csv`` or 100STYLE names.
 
-The labels come from ``labels.csv`` in the folder, with the columns
-``file,style,action`` (``file`` relative to the folder, ``/`` between
-subfolders; further columns are ignored). Without a ``labels.csv``, every file
-must follow the 100STYLE naming ``<Style>_<kind>.bvh`` (in any subfolder),
-where the kind is one of the eight 100STYLE motion kinds, which become the
-actions: FW forward_walk, BW backward_walk, FR forward_run, BR backward_run,
-ID idle, SR sidestep_run, SW sidestep_walk, TR1-3 transition.
-
-Styles are ordered by name; actions by name for a ``labels.csv``, in the
-order above for 100STYLE names. Every style and every action needs at least
-two clips (one can go to training, one to validation). Skeletons are mapped
-as ``jaxstyle stylize`` maps them (``jaxstyle.retarget``: the built-in CMU
-and 100STYLE maps, or a JSON map given as ``--config.data.joint_map``).
+A ``labels.csv`` may have further columns (ignored). Styles are ordered by name; actions by name for a
+``labels.csv``, in STYLE100_KINDS order for 100STYLE names. Every style and action needs two clips (one for
+training, one for validation).
 """
 
 from __future__ import annotations

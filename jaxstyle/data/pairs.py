@@ -1,26 +1,13 @@
 """Paired windows: the same content performed in another style, aligned in time.
 
-A pair target turns style transfer into a supervised problem: content window
-(content k in style s) restyled to style s' should look like content k
-performed in style s', frame for frame. Two datasets have such pairs:
-
-* the synthetic set renders every content in all eight styles with a shared
-  timing, so the window of the same content, style s' and start frame is the
-  exact answer;
-* Xia records the same content index and take in all eight styles
-  (``neutral_18_000.bvh``, ``old_18_000.bvh``, ...). These are different
-  performances, so they are aligned by dynamic time warping (DTW) on
-  per-clip standardised signals that carry the phase of the motion but not its
-  style's amplitudes: root speed and height, the feet's heights and fore-aft
-  offset, the hands' positions relative to the root. The counterpart clip is
-  resampled along the warp so that it has the content window's timing, then
-  placed like any window. These are weak pairs: the alignment removes
-  differences in tempo, and two performances differ in more than style.
-
-Pairs are drawn only between training clips, so validation files never serve
-as targets. ``pair_table`` returns, for every window and every style, the
-target window (canonical positions, the window's own frames and mask) and
-whether it exists.
+A pair target makes style transfer supervised: content k in style s, restyled to s', should look like content k
+performed in s', frame for frame. The synthetic set renders every content in all eight styles with one timing, so
+the window of the same content, style s' and start frame is the exact answer. Xia records each content index and
+take in all eight styles (``neutral_18_000.bvh``, ``old_18_000.bvh``, ...): different performances, aligned by
+dynamic time warping on per-clip standardised signals that carry the phase of the motion but not its style's
+amplitudes (``phase_signals``), the counterpart resampled along the warp to the content window's timing. These are
+weak pairs: two performances differ in more than style and tempo. Pairs are drawn only between training clips, so
+validation files never serve as targets.
 """
 
 from __future__ import annotations
@@ -59,10 +46,9 @@ def content_key(clip_name: str) -> str:
 def phase_signals(clip: np.ndarray) -> np.ndarray:
     """Per-frame signals [F, K] of a canonically placed clip [F, J, 3], each standardised over the clip.
 
-    Root speed and height, each foot's height and fore-aft offset from the root,
-    each hand's offset from the root: they follow the motion's phase (steps,
-    punches, kicks), and standardising each over its clip removes the
-    amplitudes that a style changes (a stooped old walk, a high strutting step).
+    Root speed and height, each foot's height and fore-aft offset from the root, each hand's offset from the
+    root: they follow the motion's phase (steps, punches, kicks), and standardising each over its clip removes
+    the amplitudes that a style changes (a stooped old walk, a high strutting step).
     """
     root = clip[:, skeleton.ROOT]
     speed = np.linalg.norm(np.diff(root[:, [0, 2]], axis=0, prepend=root[:1, [0, 2]]), axis=-1)
@@ -114,7 +100,8 @@ def _aligned_window(clip: np.ndarray, frames: np.ndarray, window: int, length: i
 
 
 def pair_table(ds) -> PairTable:
-    """The pair targets of every training window of a synthetic or Xia ``MotionDataset``."""
+    """The pair targets of every training window of a synthetic or Xia ``MotionDataset``, per style: the
+    target window (canonical positions on the window's own frames and mask) and whether it exists."""
     if ds.spec.dataset not in PAIRED_DATASETS:
         raise DataError(f"dataset {ds.spec.dataset!r} has no paired clips (pairs exist for "
                         f"{', '.join(PAIRED_DATASETS)}); set loss.pair=0")
@@ -158,8 +145,7 @@ def _fill_synthetic(ds, idx: np.ndarray, other_idx: np.ndarray, style: int, targ
 def batch_targets(table: PairTable, ds, idx: np.ndarray, reference_idx: np.ndarray) -> dict[str, np.ndarray]:
     """Model-space targets [B, T, J, 3] and validity [B] of windows `idx` restyled like `reference_idx`.
 
-    The target of window idx[i] is its content performed in the style of window
-    reference_idx[i].
+    The target of window idx[i] is its content performed in the style of window reference_idx[i].
     """
     styles = ds.style[reference_idx]
     target = table.targets[idx, styles]

@@ -1,10 +1,8 @@
 """Preprocessing of motion clips: resampling, canonical placement, windows, standardisation.
 
-Pure NumPy functions over [frames, joints, 3] world positions of the 21-joint
-model skeleton (y up). The defaults follow SPEC 3.2: 30 fps, ground at y = 0,
-first frame's root at the origin facing +z, windows of 32 frames with stride
-4, edge padding with a mask for short clips, and per-(joint, axis) mean and
-standard deviation of the training split.
+Pure NumPy over [frames, joints, 3] world positions of the 21-joint model skeleton (y up). Defaults (SPEC 3.2):
+ground at y = 0, first frame's root at the origin facing +z, short clips edge-padded with a mask, per-(joint, axis)
+statistics of the training split.
 """
 
 from __future__ import annotations
@@ -41,11 +39,8 @@ def interpolate_frames(values: np.ndarray, positions: np.ndarray) -> np.ndarray:
 
 
 def resample(positions: np.ndarray, src_fps: float, dst_fps: float) -> np.ndarray:
-    """Positions [F, J, 3] at `src_fps` resampled to `dst_fps`.
-
-    When the ratio is a whole number (120 -> 30) every n-th frame is kept, as
-    the peers do; otherwise positions are interpolated linearly in time.
-    """
+    """Positions [F, J, 3] at `src_fps` resampled to `dst_fps`: every n-th frame for a whole ratio
+    (120 -> 30, as the peers do), else linear interpolation in time."""
     where = resample_positions(positions.shape[0], src_fps, dst_fps)
     if np.all(where == np.round(where)):
         return positions[where.astype(int)]
@@ -67,8 +62,7 @@ def unresample(values: np.ndarray, positions: np.ndarray, frames: int) -> np.nda
 def facing_yaw(positions: np.ndarray) -> float:
     """Heading angle (radians about +y) of one pose [J, 3]: 0 when facing +z.
 
-    The forward direction is horizontal and perpendicular to the shoulder and
-    hip lines: forward = across x up, with across = (left - right) shoulders + hips.
+    forward = across x up, with across = (left - right) shoulders + hips.
     """
     across = (positions[skeleton.LEFT_SHOULDER] - positions[skeleton.RIGHT_SHOULDER]
               + positions[skeleton.LEFT_HIP] - positions[skeleton.RIGHT_HIP])
@@ -145,12 +139,9 @@ def window_table(clip_lengths: np.ndarray, window: int, stride: int) -> tuple[np
 
 
 def window_placements(first_frames: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The move of each window to its own first frame's root at the origin facing +z (heights kept).
-
-    first_frames [N, J, 3]: the first pose of every window. Returns shifts [N, 3]
-    and (cos, sin) of the turns [N, 2], for ``place_windows``; the same numbers
-    as ``canonical_placement(window, floor=False)`` gives one window at a time.
-    """
+    """Shifts [N, 3] and turns (cos, sin) [N, 2] for ``place_windows`` that put each window's first root at
+    the origin facing +z (heights kept), from first_frames [N, J, 3]; as ``canonical_placement(window,
+    floor=False)`` one window at a time."""
     shift = np.zeros((len(first_frames), 3))
     turn = np.zeros((len(first_frames), 2))
     for k, pose in enumerate(first_frames):
@@ -196,20 +187,12 @@ def _jnp():
     return jnp
 
 
-def standardization(windows_: np.ndarray, mask: np.ndarray,
-                    min_std: float = 1e-3) -> tuple[np.ndarray, np.ndarray]:
-    """Mean and std [J, 3] over the valid frames of windows [N, T, J, 3]."""
-    return streamed_standardization(lambda: iter([windows_[mask]]), min_std)
-
-
 def streamed_standardization(valid_frames: Callable[[], Iterable[np.ndarray]],
                              min_std: float = 1e-3) -> tuple[np.ndarray, np.ndarray]:
     """Mean and std [J, 3] of frames that come in chunks [n_k, J, 3], one chunk in memory at a time.
 
-    ``valid_frames()`` is called twice (a pass for the mean, one for the
-    spread). The sums run frame after frame across the chunks, as NumPy's
-    ``mean(axis=0)`` and ``std(axis=0)`` of the concatenation do, so the
-    result is the same to the last bit however the frames are chunked.
+    ``valid_frames()`` is called twice (mean, then spread). The sums run frame by frame, as NumPy's mean/std(axis=0)
+    of the concatenation do, so the result is bit-identical however it is chunked.
     """
     total, count = None, 0
     for chunk in valid_frames():

@@ -1,12 +1,9 @@
 """A batch sampler that gives every anchor positives for both contrastive losses.
 
-A batch is built from 2 x 2 squares: two styles (s, s') and two actions
-(a, a') give four windows (s, a), (s, a'), (s', a), (s', a'). Every window
-then has a positive for the style loss (same style, other action, hence
-another clip) and for the content loss (same action, other style). Styles
-are drawn uniformly, so batches are balanced by label; actions without data
-(the 48-clip Xia subset has no transitions) are never drawn. Batch ``step``
-is a pure function of (seed, step), so a resumed run sees the same batches.
+A batch is built from 2 x 2 squares: styles (s, s') x actions (a, a') give four windows, so each has a style
+positive (same style, other action, hence another clip) and a content positive (same action, other style). Styles
+are drawn uniformly; actions without data are never drawn. Batch ``step`` is a pure function of (seed, step), so a
+resumed run sees the same batches.
 """
 
 from __future__ import annotations

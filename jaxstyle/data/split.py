@@ -1,12 +1,8 @@
 """The file-level train/validation split: stratified by style and by action, deterministic from a seed.
 
-Whole files (or whole groups of files, such as the renderings of one
-synthetic content in every style) go to one side, so no window of a file is
-on both sides. The validation side gets about ``fraction`` of the files, and
-every style and every action with at least two groups gets at least one
-validation group and keeps at least one training group. Groups are chosen
-greedily, each time the one whose labels are furthest below their target
-share, ties broken by a seeded shuffle.
+Whole groups of files (e.g. one synthetic content in every style) go to one side. Every style and action with two
+groups or more gets a validation group and keeps a training group. Groups are chosen greedily, each time the one
+whose labels are furthest below their target share (seeded tie-break).
 """
 
 from __future__ import annotations
@@ -20,12 +16,9 @@ def stratified_split(styles: list[int], actions: list[int], fraction: float, see
                      groups: list[int] | None = None) -> np.ndarray:
     """Booleans [N]: True where file n goes to validation.
 
-    Args:
-      styles, actions: the labels of each file.
-      fraction: the share of files for validation (0.15 in the paper).
-      seed: the seed of the tie-breaking shuffle.
-      groups: files with the same group id go to the same side (default: each
-        file its own group). A group takes the labels of its files.
+    styles, actions: labels per file; fraction: about the share for validation (0.15 in the paper);
+    groups: files of one group id go to the same side and the group takes their labels (default: each
+    file its own group).
     """
     n = len(styles)
     if not 0.0 < fraction < 1.0:

@@ -1,20 +1,10 @@
 """The embedded synthetic dataset: procedural stylized motion on the 31-joint CMU skeleton.
 
-SYNTHETIC DATA. It exists so that training, evaluation and every test run on
-a fresh machine with no download; it is not motion capture.
-
-Six actions (walk, run, jump, kick, punch, trans) are written as joint-angle
-curves (gait cycles, keyframed jumps, kicks and punches, walk-to-stand and
-stand-to-walk transitions). Eight styles are parametric changes of posture,
-amplitude, bounce, sway, arm carriage and arm swing, at a per-sample
-intensity, so that classes overlap. Every clip also varies in speed, phase,
-heading, body proportions and noise. The root is solved so that the stance
-foot stays planted and the lowest foot touches the ground.
-
-A *content* is one draw of the action parameters. Rendering the same content
-in every style gives ground-truth pairs: (content in style A, content in
-style B) is a style transfer whose answer is known. All styles share a
-content's timing, so the pairs are frame-aligned.
+SYNTHETIC DATA, not motion capture: it lets training, evaluation and the tests run with no download. Actions are
+joint-angle curves; styles are parametric changes of posture, amplitude, bounce, sway and arms at a per-sample
+intensity (so classes overlap); clips vary in speed, phase, heading, proportions and noise, with the root solved to
+keep the stance foot planted on the ground. A *content* is one draw of the action
+parameters: rendered in every style it gives frame-aligned ground-truth transfer pairs.
 """
 
 from __future__ import annotations
@@ -109,11 +99,8 @@ STYLE_PARAMS: dict[str, Style] = {
 def _blend(style: Style, intensity: float) -> Style:
     """The style at `intensity` (0: neutral, 1: as defined)."""
     base = Style()
-    values = {}
-    for field in dataclasses.fields(Style):
-        b, s = getattr(base, field.name), getattr(style, field.name)
-        values[field.name] = b + intensity * (s - b)
-    return Style(**values)
+    return Style(**{f.name: getattr(base, f.name) + intensity * (getattr(style, f.name) - getattr(base, f.name))
+                    for f in dataclasses.fields(Style)})
 
 
 # ----------------------------------------------------------------------------

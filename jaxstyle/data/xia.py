@@ -1,9 +1,4 @@
-"""The Xia motion style dataset: file names, labels and the file index.
-
-Files are named ``<style>_<content:02d>_<take:03d>.bvh`` (e.g. ``angry_13_000.bvh``).
-The content index maps to one of six actions: 01-12 walk, 13-15 run, 16-17
-jump, 18-21 punch, 22-23 kick, 24-28 trans (transition).
-"""
+"""The Xia motion style dataset: file names (NAME_PATTERN), labels and the file index."""
 
 from __future__ import annotations
 

@@ -1,21 +1,11 @@
 """The evaluator networks: training them on a run's training split, caching them, and calling them.
 
-Three evaluators, each a separate network with its own orbax checkpoint:
-
-* ``gru_action``: the GRU action classifier (features for FID, Diversity, Multimodality; Accuracy);
-* ``stgcn_action``: ST-GCN by action (CRA);
-* ``stgcn_style``: ST-GCN by style (SRA).
-
-They are trained on the training windows of the same dataset and split as the
-model (balanced by label); those not cached train together, one jitted program
-stepping all of them (``train_evaluators``: each comes out as from a training
-of its own, and the ST-GCNs' small operations leave room for each other's),
-and are stored under
-``<dir>/<name>/{checkpoint/, meta.json}``; ``meta.json`` records the dataset
-key, the split file lists, the evaluator's definition (network settings, the
-ST-GCN width included, and seed) and the validation accuracy. A cached evaluator
-is used only when its dataset key, split and definition match the run's and the
-evaluation config's.
+``gru_action`` (the GRU action classifier: the features of FID, Diversity and Multimodality; Accuracy),
+``stgcn_action`` (CRA) and ``stgcn_style`` (SRA) train on the training windows of the model's dataset and split,
+balanced by label (those not cached together: ``train_evaluators``), and are stored as ``<dir>/<name>/{checkpoint/,
+meta.json}``. A cached evaluator is used only when the dataset key, the split and the ``definition`` (network
+settings, the ST-GCN width included, and seed) recorded in its meta.json match the run's and the evaluation
+config's.
 """
 
 from __future__ import annotations
@@ -65,20 +55,22 @@ def definition(name: str, cfg) -> dict[str, Any]:
     """What makes evaluator `name`: its network settings (with the ST-GCN width resolved) and the seed."""
     net, _ = KINDS[name]
     section = cfg.gru.to_dict() if net == "gru" else {**cfg.stgcn.to_dict(), "width": stgcn_width(cfg)}
-    return {"network": net, **{k: section[k] for k in sorted(section)}, "seed": int(cfg.seed)}
+    return _definition(net, section, int(cfg.seed))
 
 
 def recorded_definition(meta: dict[str, Any]) -> dict[str, Any] | None:
     """The definition a cached evaluator was trained with (older entries: rebuilt from their config)."""
     if "definition" in meta:
         return meta["definition"]
-    config = meta.get("config")
-    if not config or meta.get("network") not in ("gru", "stgcn"):
+    net, config = meta.get("network"), meta.get("config")
+    if not config or net not in ("gru", "stgcn"):
         return None
-    section = dict(config[meta["network"]])
-    if meta["network"] == "stgcn":
-        section["width"] = meta.get("stgcn_width")
-    return {"network": meta["network"], **{k: section[k] for k in sorted(section)}, "seed": config.get("seed")}
+    section = {**config[net], **({"width": meta.get("stgcn_width")} if net == "stgcn" else {})}
+    return _definition(net, section, config.get("seed"))
+
+
+def _definition(network: str, section: dict[str, Any], seed) -> dict[str, Any]:
+    return {"network": network, **{k: section[k] for k in sorted(section)}, "seed": seed}
 
 
 @dataclasses.dataclass
@@ -104,8 +96,8 @@ class Evaluator:
                 batch: int | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Features [N, F] and logits [N, C] of windows [N, T, J, 3] with valid lengths [N].
 
-        `batch` None: the GRU runs in batches of ``batching.BATCH`` (its initial state is drawn per
-        batch, so the batch decides the draws), the ST-GCN (deterministic) in ``bucket_size`` batches.
+        `batch` None: the GRU runs in batches of ``batching.BATCH`` (its initial state is drawn per batch, so the
+        batch decides the draws), the ST-GCN (deterministic) in ``bucket_size`` batches.
         """
         gru = KINDS[self.name][0] == "gru"
         call = batching.bound(self.graphdef, _gru_predict if gru else _stgcn_predict, self.params, self.rest)
@@ -191,8 +183,8 @@ def _one_step(training: _Training):
 
 def _joint_step(trainings: tuple[_Training, ...]):
     """One jitted program stepping each of `trainings` once. The networks are independent, so XLA runs
-    one's operations while another's wait (the ST-GCNs' small ones leave a core idle on their own);
-    each evaluator's result is the same as from a program of its own."""
+    one's operations while another's wait (the ST-GCNs' small ones leave a core idle on their own); each evaluator's
+    result is the same as from a program of its own."""
     steps = [_one_step(t) for t in trainings]
     return jax.jit(lambda inputs: tuple(step(*args) for step, args in zip(steps, inputs)))
 
@@ -200,9 +192,9 @@ def _joint_step(trainings: tuple[_Training, ...]):
 def train_evaluators(names, ds: MotionDataset, cfg, progress: bool = True, done=None) -> dict[str, Evaluator]:
     """Trains evaluators `names` on the training windows of `ds`, all at once; reports their accuracies.
 
-    Step i runs, in one jitted program, every evaluator that trains for more than i steps
-    (the GRU trains longer than the ST-GCNs), each on its own balanced batch. `done(evaluator)`,
-    if given, is called as each one finishes (get_evaluators saves it then).
+    Step i runs, in one jitted program, every evaluator that trains for more than i steps (the GRU trains longer
+    than the ST-GCNs), each on its own balanced batch. `done(evaluator)`, if given, is called as each one finishes
+    (get_evaluators saves it then).
     """
     trainings = [_setup(name, ds, cfg) for name in names]
     total = max(t.steps for t in trainings)

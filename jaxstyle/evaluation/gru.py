@@ -1,9 +1,7 @@
 """The GRU action classifier of Action2Motion, whose 30-d layer gives the FID/Diversity/Multimodality features.
 
-Two GRU layers of 128 units read the J*3 coordinates of each frame; the output
-at a clip's last valid frame (as in ACTOR) goes through Linear 128 -> 30,
-tanh (the features), Linear 30 -> classes. The initial hidden state is drawn
-from N(0, I) with an explicit PRNG key, as Action2Motion's initHidden does.
+It reads the output at a clip's last valid frame (as in ACTOR); the initial hidden state is drawn from N(0, I) with
+an explicit PRNG key, as Action2Motion's initHidden does.
 """
 
 from __future__ import annotations
@@ -49,8 +47,7 @@ class GRUClassifier(nnx.Module):
         self.to_features = nnx.Linear(hidden, feature_dim, rngs=rngs)
         self.to_logits = nnx.Linear(feature_dim, classes, rngs=rngs)
 
-    def __call__(self, x: jax.Array, lengths: jax.Array, key: jax.Array,
-                 dropout_key: jax.Array | None = None) -> tuple[jax.Array, jax.Array]:
+    def __call__(self, x: jax.Array, lengths: jax.Array, key: jax.Array) -> tuple[jax.Array, jax.Array]:
         b, t = x.shape[:2]
         h = x.reshape(b, t, -1)
         keys = jax.random.split(key, len(self.layers))

@@ -1,13 +1,8 @@
 """The paper's metrics (section 4.1.2), as Action2Motion and the ST-GCN evaluator define them.
 
-* FID = |mu1 - mu2|^2 + Tr(S1 + S2 - 2 (S1 S2)^1/2), unbiased covariances, scipy sqrtm. Only where
-  it can be estimated: with no more samples than feature dimensions a covariance is singular and the
-  figure is ``Unavailable`` (with the reason); an imaginary part of the square root above
-  ``IMAG_TOLERANCE`` (relative to its largest real entry) raises ``FrechetError``, never dropped.
-* Accuracy = share of samples whose predicted class is the target class.
-* Diversity = mean distance of `pairs` random pairs (with replacement) of all samples.
-* Multimodality = for each class, the mean distance of `pairs` random pairs of samples of that class,
-  both members drawn independently (a pair may repeat a sample), averaged over the classes.
+FID = |mu1 - mu2|^2 + Tr(S1 + S2 - 2 (S1 S2)^1/2), unbiased covariances, scipy sqrtm. With no more samples than
+feature dimensions a covariance is singular and the figure is ``Unavailable``; an imaginary part of the root above
+``IMAG_TOLERANCE`` (relative to its largest real entry) raises ``FrechetError``, never dropped.
 """
 
 from __future__ import annotations
@@ -95,12 +90,9 @@ def multimodality(features: np.ndarray, labels: np.ndarray, rng: np.random.Gener
                   pairs: int = 20) -> float:
     """Action2Motion's multimodality of features [N, F] with class labels [N].
 
-    For every class: `pairs` pairs of that class's samples, each member drawn uniformly and
-    independently (so a pair may be one sample twice, distance 0, as in Action2Motion's rejection
-    loop); the mean distance per class, averaged over the classes. One difference: Action2Motion
-    averages over every label of the dataset and would loop forever on a label with no sample;
-    here the average is over the classes present in `labels` (the protocol conditions every
-    generated sample on a drawn window's action, so the classes absent from a draw have no samples).
+    Per class, the mean distance of `pairs` pairs whose members are drawn independently (a pair may be one sample
+    twice, as in Action2Motion), averaged over the classes present in `labels`: Action2Motion averages over every
+    label and would loop forever on a label with no sample.
     """
     per_class = []
     for c in np.unique(labels):

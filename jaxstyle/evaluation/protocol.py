@@ -1,29 +1,21 @@
 """The evaluation protocol: 20 replications of generation (Table 1) and style transfer (Table 2).
 
-Generation (Table 1 layout), per replication r (seed r):
-  GT1 and GT2 are two independent draws of ``generation_samples`` training
-  windows (at most half of them, so that the two differ). For every
-  GT1 window the generator makes one motion of the same action and length,
-  stylized with a real training window of the same style as reference. The
-  GRU classifier's 30-d features give FID (against GT1), Diversity and
-  Multimodality; its predictions give Accuracy against the conditioning
-  action. The real row scores GT1 itself, with FID = FID(GT1, GT2).
+Generation (Table 1 layout), per replication r (seed r): GT1 and GT2 are two independent draws of
+``generation_samples`` training windows (at most half of them, so that the two differ). For every GT1 window the
+generator makes one motion of the same action and length, stylized with a real training window of the same style as
+reference. The GRU classifier's 30-d features give FID (against GT1), Diversity and Multimodality; its predictions
+give Accuracy against the conditioning action. The real row scores GT1 itself, with FID = FID(GT1, GT2).
 
-Style transfer (Table 2 layout), per replication r:
-  up to ``transfer_contents`` validation windows as content, each with a
-  validation reference of every style present (from another clip where one
-  exists). CRA = ST-GCN action accuracy against the content's action; SRA =
-  ST-GCN style accuracy against the reference's style; FMD = FID of the
-  action ST-GCN's features of the results against the real validation
-  windows (unavailable, with the reason, when there are no more distinct
-  contents than feature dimensions). The real row scores the content
-  windows themselves (its FMD is theirs against themselves, 0 wherever it
-  can be estimated); the "no transfer" row returns the content unchanged
-  (its SRA is what a stylizer that ignores the reference gets).
+Style transfer (Table 2 layout), per replication r: up to ``transfer_contents`` validation windows as content, each
+with a validation reference of every style present (from another clip where one exists). CRA = ST-GCN action
+accuracy against the content's action; SRA = ST-GCN style accuracy against the reference's style; FMD = FID of the
+action ST-GCN's features of the results against the real validation windows (unavailable, with the reason, when
+there are no more distinct contents than feature dimensions). The real row scores the content windows themselves
+(its FMD is theirs against themselves, 0 wherever it can be estimated); the "no transfer" row returns the content
+unchanged (its SRA is what a stylizer that ignores the reference gets).
 
-On the synthetic data, ground truth: the same content rendered in the target
-style is known, so the mean per-joint position error of a transfer to it is
-reported next to the error of doing nothing.
+On the synthetic data, ground truth: the same content rendered in the target style is known, so the mean per-joint
+position error of a transfer to it is reported next to the error of doing nothing.
 """
 
 from __future__ import annotations
@@ -65,12 +57,11 @@ class Context:
                    compute: Callable[[np.ndarray], tuple[np.ndarray, ...]]) -> tuple[np.ndarray, ...]:
         """compute(windows) for the dataset's windows `indices` (repeats allowed), rows in their order.
 
-        For a call whose result for a window is the same in every replication and does not
-        depend on the other rows of its batch (the ST-GCNs, the stylizer's content features and
-        style codes: checked bit for bit; also a transfer pair's scores, ``_pair_predictions``,
-        whose `indices` are pair numbers): each window is computed once per evaluation and kept,
-        and `compute` gets only the distinct windows not yet kept. It returns a tuple of arrays
-        with one row per window it was given.
+        For a call whose result for a window is the same in every replication and does not depend on the other rows
+        of its batch (the ST-GCNs, the stylizer's content features and style codes: checked bit for bit; also a
+        transfer pair's scores, ``_pair_predictions``, whose `indices` are pair numbers): each window is computed
+        once per evaluation and kept, and `compute` gets only the distinct windows not yet kept. It returns a tuple
+        of arrays with one row per window it was given.
         """
         kept = self.kept.setdefault(name, {})
         missing = np.asarray(sorted(set(np.unique(indices).tolist()) - kept.keys()), np.int64)
@@ -115,23 +106,21 @@ def _by_label(labels: np.ndarray, indices: np.ndarray) -> dict[int, np.ndarray]:
     return {int(c): indices[labels[indices] == c] for c in np.unique(labels[indices])}
 
 
-def _stylize(ctx: Context, content_idx: np.ndarray, ref_idx: np.ndarray, named: bool = False,
+def stylize_pairs(ctx: Context, content_idx: np.ndarray, ref_idx: np.ndarray, named: bool = False,
              size: int | None = None) -> np.ndarray:
     """Stylized windows of (content window, reference window) pairs.
 
-    Each distinct content window goes through the content extractor and each
-    distinct reference through the style extractor once per evaluation (kept by
-    ``Context.per_window``; every content meets every style, and the
-    replications draw the same windows again); only the injector runs per pair.
-    `named`: the run's learned code of each reference's style label instead of
-    the reference's own code (``Run.codes_per_style``). `size`: the injector's batch
-    (``batching.over_batches``).
+    Each distinct content window goes through the content extractor and each distinct reference through the style
+    extractor once per evaluation (kept by ``Context.per_window``; every content meets every style, and the
+    replications draw the same windows again); only the injector runs per pair. `named`: the run's learned code of
+    each reference's style label instead of the reference's own code (``Run.codes_per_style``). `size`: the
+    injector's batch (``batching.over_batches``).
     """
     run, ds = ctx.run, ctx.ds
     contents, c_of = np.unique(content_idx, return_inverse=True)
     refs, r_of = np.unique(ref_idx, return_inverse=True)
     over = batching.over_batches
-    code = run.label_codes(ds.style[refs]) if named else ctx.style_codes(refs)
+    code = run.style_code(None, labels=ds.style[refs]) if named else ctx.style_codes(refs)
     cf = ctx.content_features(contents)
     a = strength(ctx.cfg)
     if a == 1.0:
@@ -159,8 +148,8 @@ def generated_motions(ctx: Context, gt1: np.ndarray, rng: np.random.Generator,
                       key: jax.Array) -> tuple[np.ndarray, np.ndarray | None]:
     """(generated, stylized) motions of Table 1 for the real windows `gt1`.
 
-    One generated motion per window, of its action and length; stylized (None for a run
-    without a stylizer) with a training window of the same style, drawn from `rng`, as reference.
+    One generated motion per window, of its action and length; stylized (None for a run without a stylizer) with a
+    training window of the same style, drawn from `rng`, as reference.
     """
     run, ds = ctx.run, ctx.ds
     actions, styles, mask = ds.action[gt1], ds.style[gt1], ds.mask[gt1]
@@ -270,18 +259,17 @@ def _pair_predictions(ctx: Context, content: np.ndarray, ref: np.ndarray, key: j
                       named: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The action ST-GCN's features and logits and the style ST-GCN's logits of each pair's result.
 
-    A pair's result is the same in every replication and the ST-GCNs are deterministic, so each
-    distinct (content, reference) pair is stylized and scored once per evaluation and kept
-    (``Context.per_window``, keyed by content * windows + reference): where the validation split
-    is small (Xia: 50 windows), the replications draw the same pairs again and again. Both
-    networks run in ``batching.BATCH``-row batches whatever the number of new pairs, so that a
-    pair's figures do not depend on which replication first drew it.
+    A pair's result is the same in every replication and the ST-GCNs are deterministic, so each distinct (content,
+    reference) pair is stylized and scored once per evaluation and kept (``Context.per_window``, keyed by content *
+    windows + reference): where the validation split is small (Xia: 50 windows), the replications draw the same
+    pairs again and again. Both networks run in ``batching.BATCH``-row batches whatever the number of new pairs, so
+    that a pair's figures do not depend on which replication first drew it.
     """
     n = len(ctx.ds.windows)
 
     def compute(pairs: np.ndarray) -> tuple[np.ndarray, ...]:
         c, r = np.divmod(pairs, n)
-        out = _stylize(ctx, c, r, named, size=batching.BATCH)
+        out = stylize_pairs(ctx, c, r, named, size=batching.BATCH)
         lengths = ctx.ds.lengths[c]
         f_act, lg_act = ctx.predict("stgcn_action", out, lengths, key, batching.BATCH)
         _, lg_sty = ctx.predict("stgcn_style", out, lengths, key, batching.BATCH)
@@ -316,7 +304,7 @@ def ground_truth_replication(ctx: Context, r: int) -> dict[str, float] | None:
     if not content_idx:
         return None
     content_idx, ref_idx, gt_idx = map(np.asarray, (content_idx, ref_idx, gt_idx))
-    out = ctx.run.denormalize(_stylize(ctx, content_idx, ref_idx))
+    out = ctx.run.denormalize(stylize_pairs(ctx, content_idx, ref_idx))
     gt = ds.windows[gt_idx]
     mask = ds.mask[content_idx] & ds.mask[gt_idx]
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 import pathlib
 from typing import Any
 
@@ -30,15 +29,19 @@ def cell(summary: dict[str, Any] | None, percent: bool) -> str:
 
 
 def _table(title: str, columns, rows: list[tuple[str, dict]], markdown: bool) -> str:
-    header = ["Method"] + [c[1] for c in columns]
     body = [[name] + [cell(values.get(key), pct) for key, _, pct in columns] for name, values in rows]
+    return _grid(title, ["Method"] + [c[1] for c in columns], body, markdown)
+
+
+def _grid(title: str, header: list[str], body: list[list[str]], markdown: bool, note: str = "") -> str:
+    """A markdown table, or a text grid of left-aligned columns; `note` (if any) goes under the title."""
     if markdown:
-        lines = [f"**{title}**", "", "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-        lines += ["| " + " | ".join(r) + " |" for r in body]
-        return "\n".join(lines)
-    widths = [max(len(str(r[i])) for r in [header] + body) for i in range(len(header))]
+        lines = [f"**{title}**", ""] + [note, ""] * bool(note)
+        lines += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+        return "\n".join(lines + ["| " + " | ".join(r) + " |" for r in body])
+    widths = [max(len(r[i]) for r in [header] + body) for i in range(len(header))]
     fmt = "  ".join(f"{{:<{w}}}" for w in widths)
-    return "\n".join([title, fmt.format(*header), "  ".join("-" * w for w in widths)]
+    return "\n".join([title] + [note] * bool(note) + [fmt.format(*header), "  ".join("-" * w for w in widths)]
                      + [fmt.format(*r) for r in body])
 
 
@@ -75,15 +78,14 @@ def tables(results: dict[str, Any], markdown: bool = False) -> str:
     gt = results.get("ground_truth")
     if gt:
         h = results.get("height", float("nan"))
-        lines = [f"Ground-truth style transfer error [SYNTHETIC DATA] (mean per-joint position error, "
-                 f"file units; skeleton height {h:.2f})"]
+        title = (f"Ground-truth style transfer error [SYNTHETIC DATA] (mean per-joint position error, "
+                 f"file units; skeleton height {h:.2f})")
+        rows = [(name, cell(gt[key], False), cell(gt[key + "_rel_height"], True)) for key, name in GROUND_TRUTH_ROWS]
         if markdown:
-            lines = ["**" + lines[0] + "**", "", "| | error | % of height |", "|---|---|---|"]
-            for key, name in GROUND_TRUTH_ROWS:
-                lines.append(f"| {name} | {cell(gt[key], False)} | {cell(gt[key + '_rel_height'], True)} |")
+            lines = [f"**{title}**", "", "| | error | % of height |", "|---|---|---|"]
+            lines += [f"| {name} | {error} | {rel} |" for name, error, rel in rows]
         else:
-            for key, name in GROUND_TRUTH_ROWS:
-                lines.append(f"  {name:36s} {cell(gt[key], False):>16s}   ({cell(gt[key + '_rel_height'], True)} % of height)")
+            lines = [title] + [f"  {name:36s} {error:>16s}   ({rel} % of height)" for name, error, rel in rows]
         out.append("\n".join(lines))
     return "\n\n".join(out)
 
@@ -98,7 +100,6 @@ def comparison_tables(base_name: str, base: dict, others: list[tuple[str, dict]]
     """Paper Tables 3-4 (Welch's t, df, p, Cohen's d, Bonferroni) and Table 5 (CRA/SRA per checkpoint)."""
     from jaxstyle.evaluation.statistics import finite_values, welch
     m = len(others)
-    lines = []
     header = ["metric", "vs", "ours", "theirs", "t", "df", "p (unrounded)", "Cohen's d", f"p < {0.05 / m:.4g}"]
     rows = []
     for section, columns in (("generation", GENERATION_COLUMNS), ("transfer", TRANSFER_COLUMNS)):
@@ -120,41 +121,21 @@ def comparison_tables(base_name: str, base: dict, others: list[tuple[str, dict]]
                              repr(w["p"]), f"{w['cohens_d']:.3f}", "yes" if w["significant"] else "no"])
     title = (f"Tables 3-4 - {base_name} against {m} other checkpoint(s): two-sided Welch's t-test, "
              f"Bonferroni threshold 0.05/{m}")
-    if markdown:
-        lines += [f"**{title}**", "", SCOPE, "", "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-        lines += ["| " + " | ".join(r) + " |" for r in rows]
-    else:
-        widths = [max(len(r[i]) for r in [header] + rows) for i in range(len(header))]
-        fmt = "  ".join(f"{{:<{w}}}" for w in widths)
-        lines += [title, SCOPE, fmt.format(*header), "  ".join("-" * w for w in widths)]
-        lines += [fmt.format(*r) for r in rows]
     t5 = [(name, (res.get("transfer") or {}).get("model") or {}) for name, res in [(base_name, base)] + others]
     real = (base.get("transfer") or {}).get("real")
     if real:
         t5 = [("Real", real)] + t5
-    lines.append("")
-    lines.append(_table("Table 5 layout - CRA and SRA per checkpoint", TRANSFER_COLUMNS[:2], t5, markdown))
-    return "\n".join(lines)
+    return "\n\n".join([_grid(title, header, rows, markdown, SCOPE),
+                        _table("Table 5 layout - CRA and SRA per checkpoint", TRANSFER_COLUMNS[:2], t5, markdown)])
 
 
 # ----------------------------------------------------------------------------
 # Plots
 
 
-def _save(fig, path: pathlib.Path) -> None:
-    import matplotlib.pyplot as plt
-    tmp = str(path) + ".partial.png"
-    fig.tight_layout()
-    fig.savefig(tmp, dpi=90)
-    plt.close(fig)
-    os.replace(tmp, path)
-
-
 def plot_replications(results: dict[str, Any], path: pathlib.Path) -> None:
     """Per-replication values of every metric, model beside real."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from jaxstyle.render import plt, save_figure
     panels = []
     for section, columns in (("generation", GENERATION_COLUMNS), ("transfer", TRANSFER_COLUMNS)):
         block = results.get(section)
@@ -181,13 +162,11 @@ def plot_replications(results: dict[str, Any], path: pathlib.Path) -> None:
         ax.set_title(title, fontsize=8)
     for ax in axes.ravel()[len(panels):]:
         ax.axis("off")
-    _save(fig, path)
+    save_figure(fig, path, dpi=90)
 
 
 def plot_confusion(matrix: np.ndarray, labels: list[str], title: str, path: pathlib.Path) -> None:
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from jaxstyle.render import plt, save_figure
     m = np.asarray(matrix, float)
     rows = m / np.maximum(m.sum(1, keepdims=True), 1)
     fig, ax = plt.subplots(figsize=(0.6 * len(labels) + 2, 0.6 * len(labels) + 1.5))
@@ -204,7 +183,7 @@ def plot_confusion(matrix: np.ndarray, labels: list[str], title: str, path: path
                 ax.text(j, i, f"{rows[i, j]:.2f}", ha="center", va="center", fontsize=6,
                         color="white" if rows[i, j] > 0.5 else "black")
     ax.set_title(title, fontsize=9)
-    _save(fig, path)
+    save_figure(fig, path, dpi=90)
 
 
 def markdown_report(results: dict[str, Any], images: dict[str, str]) -> str:

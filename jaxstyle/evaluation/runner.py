@@ -16,7 +16,7 @@ from jaxstyle.evaluation import evaluators as evaluators_lib
 from jaxstyle.evaluation import metrics, protocol, report
 from jaxstyle.evaluation.statistics import summarize
 from jaxstyle.progress import Progress
-from jaxstyle.training.logs import quiet_libraries
+from jaxstyle.training.metrics import quiet_libraries
 from jaxstyle.training.run_files import RunError
 
 
@@ -47,8 +47,8 @@ def eval_settings_key(cfg) -> str:
 def evaluators_directory(run: inference.Run, ds, cfg, cache_dir: str | None = None,
                          evaluators_dir: str | None = None) -> pathlib.Path:
     """The folder of a run's evaluators: `evaluators_dir` or cfg.evaluators_dir when set, else the
-    default folder of its split under the cache root (`cache_dir`, the run's config.cache_dir, or the
-    default cache)."""
+    default folder of its split under the cache root (`cache_dir`, the run's config.cache_dir, or the default
+    cache)."""
     if evaluators_dir or cfg.evaluators_dir:
         return pathlib.Path(evaluators_dir or cfg.evaluators_dir)
     cache_root = pathlib.Path(cache_dir or run.config.get("cache_dir") or cache.default_cache_dir())

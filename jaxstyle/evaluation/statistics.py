@@ -1,13 +1,8 @@
 """Summaries over replications and the comparison of two checkpoints (paper Tables 3-4).
 
-* mean and 1.96 sigma / sqrt(n), sigma the population standard deviation over
-  the n replications (Action2Motion's formula); ACTOR's tables print 1.96 x
-  variance instead, reported beside it and flagged as such; replications
-  without a finite value are counted and their reasons kept, never dropped
-  silently;
-* Welch's t-test (two-sided), its Welch-Satterthwaite degrees of freedom, the
-  unrounded p-value, Cohen's d with the pooled standard deviation, and
-  significance under a Bonferroni-corrected threshold alpha / m.
+Intervals are 1.96 sigma / sqrt(n) with sigma the population standard deviation over n replications (Action2Motion's
+formula); ACTOR's tables print 1.96 x variance, reported beside it. Welch's test uses the Welch-Satterthwaite df,
+Cohen's d the pooled standard deviation.
 """
 
 from __future__ import annotations
@@ -35,10 +30,9 @@ def _failure(value) -> str | None:
 def summarize(values) -> dict[str, Any]:
     """{'mean', 'ci95', 'std', 'n', 'actor_1.96var', 'replications', 'failed', 'failures'[, 'unavailable']}.
 
-    `values` holds one entry per replication: a number, an ``Unavailable`` (with its reason) or
-    None. Only finite numbers enter the mean; every other entry is counted in 'failed' and its
-    reason in 'failures' ({reason: count}); when no replication gave a number, 'unavailable'
-    says why and the figures are NaN.
+    `values`: per replication a number, an ``Unavailable`` or None. Only finite numbers enter the mean; the others
+    are counted in 'failed' and 'failures' ({reason: count}), never dropped silently. When none gave a number,
+    'unavailable' says why and the figures are NaN.
     """
     values = list(values)
     failures: dict[str, int] = {}
@@ -66,11 +60,8 @@ def finite_values(summary: dict[str, Any]) -> list[float]:
 
 
 def _sample_variance(x: np.ndarray) -> np.float64:
-    """var(ddof=1), exactly zero for a constant sample of 2+ values.
-
-    The float mean of a constant sample can miss the common value by an ulp, and that rounding must
-    not turn into a finite t of 1e16.
-    """
+    """var(ddof=1), exactly zero for a constant sample of 2+ values (whose float mean can miss by an ulp,
+    which must not turn into a finite t of 1e16)."""
     return np.float64(0.0) if len(x) > 1 and np.all(x == x[0]) else x.var(ddof=1)
 
 

@@ -1,22 +1,18 @@
-"""The ST-GCN classifier (Yan et al. 2018) used for CRA (by action) and SRA (by style).
+"""The ST-GCN classifier (Yan et al. 2018) used for CRA (by action) and SRA (by style), and its skeleton graph.
 
-Input: standardised positions [B, T, 21, 3]. A batch norm over the 63 input
-channels, ten ST-GCN blocks with 64, 64, 64, 64, 128 (stride 2), 128, 128,
-256 (stride 2), 256, 256 channels (times ``width``), temporal kernel 9,
-spatial partitioning and learnable edge-importance weights, then global
-average pooling (the 256-d features) and a linear layer to the classes.
-``width`` < 1 gives the smaller networks this project trains on a CPU.
+Input: standardised positions [B, T, 21, 3]. A batch norm over the 63 input channels, the ten blocks of
+``BLOCKS`` (channels times ``width``; < 1 gives the smaller networks this project trains on a CPU), temporal kernel
+9, spatial partitioning and learnable edge-importance weights, then global average pooling (the features) and a
+linear layer to the classes.
 
-In the forward pass, the graph convolution sums, for each joint, its few nonzero
-adjacency entries (at most 5 of the 63 (joint, subset) rows on this skeleton) as
-static gathers (``graph_conv``); its backward pass is the dense contraction's.
-It equals ``einsum("btvkc,kvw->btwc")`` up to float rounding, and runs the
-network's forward pass 1.4-1.6x as fast on a CPU, where XLA transposes the
-whole activation for the dense form (RESULTS.md, Benchmarks).
+The graph convolution sums, for each joint, its few nonzero adjacency entries as static gathers (``graph_conv``; its
+backward pass is the dense contraction's): ``einsum("btvkc,kvw->btwc")`` up to float rounding, and 1.4-1.6x as fast
+forward on a CPU (RESULTS.md, Benchmarks).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 
 import jax
@@ -24,7 +20,75 @@ import jax.numpy as jnp
 import numpy as np
 from flax import nnx
 
-from jaxstyle.evaluation.graph import Neighbours, neighbours, spatial_partition
+from jaxstyle import skeleton
+
+# -- the 21-joint skeleton graph with ST-GCN's spatial partitioning (root, closer, farther) --------
+
+
+def hop_distance(edges, n: int) -> np.ndarray:
+    """[n, n] graph distances (inf where unreachable)."""
+    d = np.full((n, n), np.inf)
+    np.fill_diagonal(d, 0)
+    for a, b in edges:
+        d[a, b] = d[b, a] = 1
+    for k in range(n):  # Floyd-Warshall on 21 nodes
+        d = np.minimum(d, d[:, k:k + 1] + d[k:k + 1, :])
+    return d
+
+
+def spatial_partition(edges=None, n: int = skeleton.NUM_JOINTS, center: int = skeleton.ROOT) -> np.ndarray:
+    """[3, n, n] normalised adjacency of the root, centripetal and centrifugal subsets (Yan et al. 2018).
+
+    For every node i and neighbour j within one hop (including i itself): j goes to subset 0 if it is as far from
+    the center as i, subset 1 if it is closer, subset 2 if it is farther. Columns are normalised by degree.
+    """
+    edges = skeleton.model_edges() if edges is None else edges
+    hops = hop_distance(edges, n)
+    adjacency = (hops <= 1).astype(float)
+    degree = adjacency.sum(0)
+    normalized = adjacency / degree[None, :]
+    to_center = hops[:, center]
+    parts = np.zeros((3, n, n))
+    for i in range(n):
+        for j in range(n):
+            if hops[j, i] > 1:
+                continue
+            if to_center[j] == to_center[i]:
+                parts[0, j, i] = normalized[j, i]
+            elif to_center[j] < to_center[i]:
+                parts[1, j, i] = normalized[j, i]
+            else:
+                parts[2, j, i] = normalized[j, i]
+    return parts.astype(np.float32)
+
+
+@dataclasses.dataclass(frozen=True)
+class Neighbours:
+    """Where a partitioned adjacency [K, V, V] is nonzero, as static index tables (hashable: a jit constant).
+
+    Each output joint w has at most D entries (k, v, w) != 0; ``rows[j][w]`` is the input row ``v * K + k`` of its
+    j-th entry and ``valid[j][w]`` whether that slot holds one (the rest pad).
+    """
+
+    parts: int
+    rows: tuple[tuple[int, ...], ...]
+    valid: tuple[tuple[bool, ...], ...]
+
+
+def neighbours(parts: np.ndarray) -> Neighbours:
+    """The index tables of the nonzero entries of `parts` [K, V, V] (e.g. ``spatial_partition()``)."""
+    k_count, n, _ = parts.shape
+    entries = [[v * k_count + k for v in range(n) for k in range(k_count) if parts[k, v, w] != 0]
+               for w in range(n)]
+    depth = max(len(e) for e in entries)
+    rows = np.zeros((depth, n), int)
+    valid = np.zeros((depth, n), bool)
+    for w, e in enumerate(entries):
+        rows[:len(e), w], valid[:len(e), w] = e, True
+    return Neighbours(k_count, tuple(map(tuple, rows.tolist())), tuple(map(tuple, valid.tolist())))
+
+
+# -- the network ------------------------------------------------------------------------------------
 
 BLOCKS = ((64, 1), (64, 1), (64, 1), (64, 1), (128, 2), (128, 1), (128, 1), (256, 2), (256, 1), (256, 1))
 
@@ -62,8 +126,8 @@ def graph_conv(h: jax.Array, adjacency: jax.Array, table: Neighbours) -> jax.Arr
     """sum_{v, k} adjacency[k, v, w] * h[b, t, v * K + k]: h [B, T, V*K, C], adjacency [K, V, V] -> [B, T, V, C].
 
     Forward: the table's nonzero entries as static gathers. Backward: the dense contraction's
-    gradient (gathers in the backward pass ran slower here: XLA lays their result out transposed
-    for the next matrix product).
+    gradient (gathers in the backward pass ran slower here: XLA lays their result out transposed for the next matrix
+    product).
     """
     return _gather_sum(h, table.rows, adjacency_slots(adjacency, table))
 
@@ -138,7 +202,3 @@ class STGCN(nnx.Module):
             h = block(h, self.adjacency[...], self.table, k)
         features = jnp.mean(h, axis=(1, 2))
         return features, self.head(features)
-
-
-def param_count(model: nnx.Module) -> int:
-    return int(sum(np.prod(x.shape) for x in jax.tree.leaves(nnx.state(model, nnx.Param))))

@@ -37,6 +37,9 @@ def _from_config(cls, config: Any):
             raise ValueError(f"loss.{term} acts on the style code of model.style_pool='prototype' "
                              "(loss.style_class trains its classifier, loss.teacher_code feeds it the label's "
                              "code); set that pool or switch the term off")
+    if float(config.loss.get("style_cycle", 0.0)) > 0 and values.get("style_source") == "label":
+        raise ValueError("loss.style_cycle compares the style code read from the restyled window with the "
+                         "reference's, which model.style_source='label' does not read; switch one of them off")
     teacher = float(config.loss.get("teacher_code", 0.0))
     if not 0.0 <= teacher <= 1.0:
         raise ValueError(f"loss.teacher_code is a share of the label's code, from 0 to 1; got {teacher}")

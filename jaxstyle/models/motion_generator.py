@@ -1,21 +1,14 @@
 """The motion generator (the paper's first branch): an action-conditioned transformer VAE.
 
-The paper does not detail it; this one follows ACTOR's design with the
-paper's blocks. The encoder is L x (SA, TA) pooled to one vector, plus a
-learned per-action token, giving the mean and log-variance of z. The decoder
-maps (z, action) to a code c, starts from learned frame-and-joint queries plus
-c plus a mix of K learned motion bases weighted by c (so that c can shift
-phase and timing, not only scale), and refines them with L x (SA, TA) before
-a linear map to positions. Sampling z ~ N(0, I) gives different motions of one action.
+The paper does not detail it; this one follows ACTOR's design with the paper's blocks. The encoder is L x (SA, TA)
+pooled to one vector, plus a learned per-action token, giving the mean and log-variance of z. The decoder maps (z,
+action) to a code c, starts from learned frame-and-joint queries plus c plus a mix of K learned motion bases
+weighted by c (so that c can shift phase and timing, not only scale), and refines them with L x (SA, TA) before a
+linear map to positions.
 
-With ``latent_prior="fitted"`` (ours, not the paper's), sampling draws z from a
-Gaussian per action instead: the moments of the training windows' posteriors
-of that action (``fit_prior``), which training writes into the network at every
-checkpoint. A VAE whose posteriors do not fill N(0, I) decodes prior draws to
-blurred, average motions; drawn from where its training windows' codes lie, it
-decodes motions that move nearly as much as the real windows (RESULTS.md). The prior's mean and scale are
-held as parameters so that checkpoints and exports carry them, but no loss
-reads them: their gradient is zero and Adam leaves them as fitted.
+``latent_prior="fitted"`` (ours; README, RESULTS.md) draws z from each action's Gaussian (``fit_prior``), which
+training writes into the network at every checkpoint. Its mean and scale are parameters, so that checkpoints and
+exports carry them; no loss reads them (zero gradient), so Adam leaves them as fitted.
 """
 
 from __future__ import annotations
@@ -26,8 +19,8 @@ import numpy as np
 from flax import nnx
 
 from jaxstyle.models.config import ModelConfig
-from jaxstyle.models.pooling import pool
-from jaxstyle.models.style_extractor import StyleExtractor, run_blocks, sa_ta_blocks
+from jaxstyle.models.extractors import pool
+from jaxstyle.models.extractors import StyleExtractor, run_blocks, sa_ta_blocks
 
 
 class MotionGenerator(nnx.Module):
@@ -88,10 +81,10 @@ def fit_prior(mean: np.ndarray, log_var: np.ndarray, actions: np.ndarray,
               num_actions: int) -> tuple[np.ndarray, np.ndarray]:
     """Per action, the Gaussian with the moments of the mixture of posteriors N(mean_i, exp(log_var_i)).
 
-    From the posteriors [N, Z] of training windows with actions [N]: the mean [A, Z] and a
-    lower-triangular scale [A, Z, Z] (scale @ scale.T is the covariance: the spread of the
-    posterior means plus the mean posterior variance, which keeps it positive definite however
-    few windows an action has). An action without windows keeps N(0, I).
+    From the posteriors [N, Z] of training windows with actions [N]: the mean [A, Z] and a lower-triangular scale
+    [A, Z, Z] (scale @ scale.T is the covariance: the spread of the posterior means plus the mean posterior
+    variance, which keeps it positive definite however few windows an action has). An action without windows keeps
+    N(0, I).
     """
     mean, var = np.asarray(mean, np.float64), np.exp(np.asarray(log_var, np.float64))
     z = mean.shape[1]

@@ -1,15 +1,8 @@
 """The style code [B, J, D] that the injector puts into the content: one part, picked by config.
 
-Every part is called as ``part(sf, mask, labels)`` with the reference's style features SF [B, T, J, D],
-its frame mask [B, T] and its style labels [B] (None at inference from a reference clip):
-
-* ``JointPool`` (model.style_pool "joint", the paper): SF averaged over the reference's valid frames;
-* ``Prototype`` (model.style_pool "prototype"): a learned code per style, mixed by a linear style
-  classifier's probabilities on the reference's pooled SF, so the code holds what tells the styles apart
-  and none of the reference's action or posture;
-* ``LabelCode`` (model.style_source "label", the supervised bound): the learned code of the style label.
-
-Parts with a learned code per style (``rows``) can restyle to a style named alone, without a reference.
+Every part is called as ``part(sf, mask, labels)``: the reference's style features SF [B, T, J, D], its frame mask
+[B, T] and its style labels [B] (None at inference from a reference clip). The parts with a learned code per style
+(``per_style``; their ``rows``) can restyle to a style named alone.
 """
 
 from __future__ import annotations
@@ -19,13 +12,11 @@ import jax.numpy as jnp
 from flax import nnx
 
 from jaxstyle.models.config import ModelConfig
-from jaxstyle.models.pooling import pool, pool_time
+from jaxstyle.models.extractors import pool, pool_time
 
 
 class JointPool(nnx.Module):
-    """The paper's per-joint style code: SF [B, T, J, D] -> its mean over valid frames [B, J, D]."""
-
-    per_style = False
+    """model.style_pool "joint", the paper's code: SF [B, T, J, D] -> its mean over valid frames [B, J, D]."""
 
     def __call__(self, sf: jax.Array, mask: jax.Array | None = None, labels: jax.Array | None = None) -> jax.Array:
         return pool_time(sf, mask)
@@ -33,8 +24,6 @@ class JointPool(nnx.Module):
 
 class _Table(nnx.Module):
     """A learned code [J, D] per style label."""
-
-    per_style = True
 
     def __init__(self, cfg: ModelConfig, *, rngs: nnx.Rngs):
         self.table = nnx.Param(0.02 * jax.random.normal(rngs.params(), (cfg.num_styles, cfg.joints, cfg.dim)))
@@ -45,7 +34,7 @@ class _Table(nnx.Module):
 
 
 class LabelCode(_Table):
-    """The supervised bound's code: the table row of the style label (SF is not read)."""
+    """model.style_source "label", the supervised bound: the table row of the style label (SF is not read)."""
 
     def __call__(self, sf: jax.Array, mask: jax.Array | None = None, labels: jax.Array | None = None) -> jax.Array:
         if labels is None:
@@ -54,7 +43,8 @@ class LabelCode(_Table):
 
 
 class Prototype(_Table):
-    """The table's rows weighed by a linear style classifier's probabilities of the reference."""
+    """model.style_pool "prototype": the table's rows weighed by a linear style classifier's probabilities of the
+    reference's pooled SF, so the code holds what tells the styles apart, not the reference's action or posture."""
 
     def __init__(self, cfg: ModelConfig, *, rngs: nnx.Rngs):
         super().__init__(cfg, rngs=rngs)

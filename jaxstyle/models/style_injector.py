@@ -7,7 +7,7 @@ import jax.numpy as jnp
 from flax import nnx
 
 from jaxstyle.models.config import ModelConfig
-from jaxstyle.models.pooling import pool
+from jaxstyle.models.extractors import pool, run_blocks, stack
 from jaxstyle.nn import SADA, TADA
 
 
@@ -15,14 +15,10 @@ class StyleInjector(nnx.Module):
     """CF [B, T, J, D], style code [B, J, D], mask [B, T] -> motion [B, T, J, 3] (standardised)."""
 
     def __init__(self, cfg: ModelConfig, *, rngs: nnx.Rngs):
-        blocks = []
-        residual = cfg.injection == "residual"
-        for _ in range(cfg.depth):
-            if cfg.temporal:
-                blocks.append(TADA(cfg.dim, cfg.heads, cfg.mlp_ratio, cfg.frames, residual=residual, rngs=rngs))
-            if cfg.spatial:
-                blocks.append(SADA(cfg.dim, cfg.heads, cfg.mlp_ratio, residual=residual, rngs=rngs))
-        self.blocks = nnx.List(blocks)
+        residual = cfg.injection == "residual"  # the paper's AdaIN replaces the content's statistics
+        self.blocks = stack(cfg, lambda: SADA(cfg.dim, cfg.heads, cfg.mlp_ratio, residual=residual, rngs=rngs),
+                            lambda: TADA(cfg.dim, cfg.heads, cfg.mlp_ratio, cfg.frames, residual=residual,
+                                         rngs=rngs), temporal_first=True)
         self.out = nnx.Linear(cfg.dim, 3, rngs=rngs)
         self.output_residual = cfg.output_residual
         self.path = PathMap(cfg.dim, rngs=rngs) if cfg.path_transform else KeepPath()
@@ -31,8 +27,7 @@ class StyleInjector(nnx.Module):
         """With output_residual, `content` is [B, T, J, D + 3]: CF and the content's positions, to which
         the injector's output is added (the stylizer predicts a change of the content)."""
         h, base = (content[..., :-3], content[..., -3:]) if self.output_residual else (content, None)
-        for block in self.blocks:
-            h = block(h, style, mask)
+        h = run_blocks(self.blocks, h, style, mask)
         if base is None:
             return self.out(h)
         return self.path(base, h, mask) + self.out(h)
@@ -47,8 +42,8 @@ class KeepPath(nnx.Module):
 
 class PathMap(nnx.Module):
     """model.path_transform: the content's root ground path turned and stretched about its first frame by a
-    2x2 map per window, zero at the start (the identity), read from the injected features of the first frame
-    (the pivot, whose pose sets the window's placement) and of all."""
+    2x2 map per window, zero at the start (the identity), read from the injected features of the first frame (the
+    pivot, whose pose sets the window's placement) and of all."""
 
     def __init__(self, dim: int, *, rngs: nnx.Rngs):
         self.linear = nnx.Linear(2 * dim, 4, kernel_init=nnx.initializers.zeros, rngs=rngs)
@@ -58,13 +53,9 @@ class PathMap(nnx.Module):
         return self.mapped_path(base, self.linear(summary))
     @staticmethod
     def mapped_path(base: jax.Array, change: jax.Array) -> jax.Array:
-        """`base` [B, T, J, 3] with its root's x/z path mapped by I + change ([B, 4], row-major 2x2) about
-        its first frame (model.path_transform).
-
-        The map acts on the standardised values; about the first frame (where the window's canonical
-        placement puts the root at the origin) a linear map of the path in file units is a linear map
-        of the standardised path, so a turn and a change of pace are both one such map.
-        """
+        """`base` [B, T, J, 3] with its root's x/z path mapped by I + change ([B, 4], row-major 2x2) about its
+        first frame, where the canonical placement puts the root at the origin: there a linear map of the path in
+        file units is one of the standardised path, so a turn and a change of pace are both one such map."""
         ground = base[:, :, 0, ::2]                                    # [B, T, 2]: root x, z
         start = ground[:, :1]
         matrix = jnp.eye(2, dtype=base.dtype) + change.reshape(-1, 2, 2)

@@ -6,12 +6,16 @@ import jax
 import jax.numpy as jnp
 from flax import nnx
 
-from jaxstyle.models.config import ModelConfig
-from jaxstyle.models.content_extractor import ContentExtractor
 from jaxstyle.models import style_code
-from jaxstyle.models.pooling import pool
-from jaxstyle.models.style_extractor import StyleExtractor
+from jaxstyle.models.config import ModelConfig
+from jaxstyle.models.extractors import ContentExtractor, StyleExtractor, pool
 from jaxstyle.models.style_injector import StyleInjector
+
+
+# Where the stylizer's parameters lived before it was built from parts: (path now, path then), within its tree.
+LEGACY_PATHS = ((("style_code", "table"), ("style_table",)),
+                (("style_code", "classifier"), ("style_classifier",)),
+                (("style_injector", "path", "linear"), ("style_injector", "path_map")))
 
 
 class ProjectionHead(nnx.Module):
@@ -54,8 +58,8 @@ class Stylizer(nnx.Module):
     def content_features(self, x: jax.Array, mask: jax.Array | None = None) -> jax.Array:
         """CF [B, T, J, D] of content motions [B, T, J, 3], as the injector takes it.
 
-        With model.output_residual, CF also carries the content itself in 3 more
-        channels ([B, T, J, D + 3]): the injector outputs content + a change.
+        With model.output_residual, CF also carries the content itself in 3 more channels ([B, T, J, D + 3]): the
+        injector outputs content + a change.
         """
         cf = self.content_extractor(x, mask)
         return jnp.concatenate([cf, x], axis=-1) if self.output_residual else cf

@@ -1,7 +1,7 @@
 """Training: jitted train steps, the loop, checkpoints, metrics, data parallelism.
 
-``train`` and ``TrainingError`` are loaded on first use, so that importing a
-submodule (``run_files``, ``state``) for inference does not load the loop and orbax.
+``train`` and ``TrainingError`` are loaded on first use, so that importing a submodule (``run_files``, ``state``)
+for inference does not load the loop and orbax.
 """
 
 

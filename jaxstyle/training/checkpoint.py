@@ -1,15 +1,19 @@
 """Checkpoints through orbax's CheckpointManager in <workdir>/checkpoints.
 
-The saved state is a pytree ``{"step", <branch>: {"params", "opt_state"[, "ema"]}}`` ("ema": the running
-average of the weights, in runs with train.ema).
-Saves are asynchronous; ``wait`` blocks until the last one is on disk.
+The saved state is a pytree ``{"step", <branch>: {"params", "opt_state"[, "ema"]}}`` ("ema": the running average of
+the weights, in runs with train.ema).
 """
 
 from __future__ import annotations
 
 import pathlib
 
+import jax
+import numpy as np
 import orbax.checkpoint as ocp
+from flax import nnx
+
+from jaxstyle.models.stylizer import LEGACY_PATHS
 
 
 class Checkpoints:
@@ -33,16 +37,68 @@ class Checkpoints:
         tree = self.manager.item_metadata(step).tree
         return {branch: set(entry) for branch, entry in tree.items() if isinstance(entry, dict)}
 
+    def restore_target(self, step: int, trees: dict) -> dict:
+        """The tree to restore the checkpoint of `step` into: {"step", branch: {"params", "opt_state"[, "ema"]}}
+        from `trees` ({branch: {"params", "opt_state"}}, arrays or their shapes), with the running average of the
+        weights ("ema", shaped as "params") where the checkpoint holds one."""
+        try:
+            saved = self.entries(step)
+        except Exception:  # no readable metadata: the restore itself names the checkpoint and the cause
+            saved = {}
+        target = {"step": np.asarray(0, np.int64)}
+        for branch, tree in trees.items():
+            core = {"params": tree["params"], "opt_state": tree["opt_state"]}
+            target[branch] = {**core, "ema": tree["params"]} if "ema" in saved.get(branch, ()) else core
+        return target
+
     def save(self, step: int, state) -> None:
         self.manager.save(step, args=ocp.args.StandardSave(state), force=True)
 
     def restore(self, step: int, target):
-        """The state saved at `step`, with the structure, shapes and shardings of `target`."""
-        return self.manager.restore(step, args=ocp.args.StandardRestore(target))
-
-    def wait(self) -> None:
-        self.manager.wait_until_finished()
+        """The state saved at `step`, with the structure, shapes and shardings of `target`. A checkpoint written
+        before the stylizer was built from parts holds some of its parameters under other names
+        (``LEGACY_PATHS``): it is read under those and handed back under today's."""
+        params = self.manager.item_metadata(step).tree.get("stylizer", {}).get("params", {})
+        if not any(_get(params, old) is not None for _, old in LEGACY_PATHS):
+            return self.manager.restore(step, args=ocp.args.StandardRestore(target))
+        then = [(new, old) for new, old in LEGACY_PATHS]
+        restored = self.manager.restore(step, args=ocp.args.StandardRestore(_moved(target, then)))
+        return _moved(restored, [(old, new) for new, old in then])
 
     def close(self) -> None:
         self.manager.wait_until_finished()
         self.manager.close()
+
+
+def _get(tree, path: tuple[str, ...]):
+    for key in path:
+        if not hasattr(tree, "get"):
+            return None
+        tree = tree.get(key)
+    return tree
+
+
+def _moved(tree, moves: list[tuple[tuple[str, ...], tuple[str, ...]]]):
+    """`tree` with the stylizer's parameter subtrees at each (source, destination) path moved, in the parameters,
+    the running average and the optimizer state alike (every ``nnx.State`` with the stylizer's layout)."""
+    def move(state):
+        if not isinstance(state, nnx.State):
+            return state
+        d = _plain(state)
+        for source, dest in moves:
+            parent = _get(d, source[:-1])
+            if isinstance(parent, dict) and source[-1] in parent:
+                node = parent.pop(source[-1])
+                if not parent and len(source) > 1:
+                    _get(d, source[:-2]).pop(source[-2])
+                where = d
+                for key in dest[:-1]:
+                    where = where.setdefault(key, {})
+                where[dest[-1]] = node
+        return nnx.State(d)
+    return {k: jax.tree.map(move, v, is_leaf=lambda x: isinstance(x, nnx.State)) if k == "stylizer" else v
+            for k, v in tree.items()}
+
+
+def _plain(state):
+    return {k: _plain(v) if isinstance(v, nnx.State) else v for k, v in state.items()}

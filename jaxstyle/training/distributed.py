@@ -29,7 +29,7 @@ def initialize(setting: str) -> None:
     kwargs = parse(setting)
     if kwargs is None:
         return
-    if jax.default_backend() == "cpu" or not kwargs.get("coordinator_address", "").startswith("grpc"):
-        # CPU processes need a collectives implementation to exchange gradients.
-        jax.config.update("jax_cpu_collectives_implementation", "gloo")
+    # CPU processes need a collectives implementation to exchange gradients (other backends ignore it; asking
+    # which backend runs would start it, and it must start after this call).
+    jax.config.update("jax_cpu_collectives_implementation", "gloo")
     jax.distributed.initialize(**kwargs)

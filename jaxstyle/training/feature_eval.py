@@ -1,10 +1,5 @@
-"""How well the learned features separate the validation split: nearest-class-mean accuracy.
-
-Class means of the L2-normalised pooled features are taken over the training
-windows; every validation window is assigned to the closest mean (on a large
-dataset, over an evenly spaced subset of ``MAX_WINDOWS`` windows). Style
-features (SF) are scored by style, content features (CF) by action.
-"""
+"""How well the learned features separate the validation split: nearest-class-mean accuracy, with class
+means of the training windows' pooled, L2-normalised features."""
 
 from __future__ import annotations
 
@@ -27,10 +22,8 @@ def _normalized_features(model, x, m):
 
 def stylizer_features(graphdef, params, motion: np.ndarray, mask: np.ndarray,
                       batch: int = batching.BATCH) -> tuple[np.ndarray, np.ndarray]:
-    """Pooled, normalised style and content features [N, D] of standardised windows [N, T, J, 3].
-
-    The windows go in near-equal batches of at most `batch` (one shape for a given N).
-    """
+    """Pooled, normalised style and content features [N, D] of standardised windows [N, T, J, 3], in
+    near-equal batches of at most `batch` (one shape for a given N)."""
     call = batching.bound(graphdef, _normalized_features, params)
     return batching.over_batches(call, motion, mask, size=batching.even_size(len(motion), batch))
 

@@ -1,10 +1,5 @@
-"""Fitting the generator's latent prior (model.latent_prior="fitted") to the training windows.
-
-At every checkpoint, training encodes the training windows (on a large dataset,
-the evenly spaced subset that feature separation uses), fits each action's
-Gaussian to their posteriors (``models.motion_generator.fit_prior``) and writes
-it into the generator's parameters, so that the checkpoint samples from it.
-"""
+"""Fitting the generator's latent prior (model.latent_prior="fitted") at every checkpoint, so that the
+checkpoint samples from each action's Gaussian fitted to the training windows' posteriors."""
 
 from __future__ import annotations
 
@@ -23,7 +18,8 @@ def _posterior(model, x, m, a):
 
 
 def refit(graphdef: nnx.GraphDef, params: nnx.State, ds: MotionDataset) -> nnx.State:
-    """The generator's parameters with its prior fitted to the posteriors of `ds`'s training windows."""
+    """The generator's parameters with its prior fitted to the posteriors of `ds`'s training windows (on a
+    large dataset, the evenly spaced subset that feature separation uses)."""
     rows = ds.train_indices[evaluation_windows(len(ds.train_indices))]
     call = batching.bound(graphdef, _posterior, params)
     mean, log_var = batching.over_batches(call, ds.normalize(ds.windows[rows]), ds.mask[rows],

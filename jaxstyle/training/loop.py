@@ -1,11 +1,9 @@
 """The training loop: ``train(config, workdir)``.
 
-Both branches (generator and stylizer) see the same balanced batch at every
-step. Consecutive steps of both run in one jitted call (a chunk, see
-steps.make_train_chunk) while the host prepares the next chunk's batches; the
-loss terms stay on the device until a log, evaluation or checkpoint step needs
-them. Batch ``s`` and the keys of step ``s`` are pure functions of (seed, s),
-so a run resumed from a checkpoint continues exactly as if it had never
+Both branches (generator and stylizer) see the same balanced batch at every step. Consecutive steps of both run in
+one jitted call (a chunk, see steps.make_train_chunk) while the host prepares the next chunk's batches; the loss
+terms stay on the device until a log, evaluation or checkpoint step needs them. Batch ``s`` and the keys of step
+``s`` are pure functions of (seed, s), so a run resumed from a checkpoint continues exactly as if it had never
 stopped (bit-identical on CPU).
 """
 
@@ -31,11 +29,11 @@ from jaxstyle.models import ModelConfig
 from jaxstyle.training import latent_prior, run_files, sharding, state
 from jaxstyle.training.checkpoint import Checkpoints
 from jaxstyle.training.feature_eval import feature_separation
-from jaxstyle.training.logs import quiet_libraries
+from jaxstyle.training.metrics import quiet_libraries
 from jaxstyle.training.losses_config import LossConfig
 from jaxstyle.training.metrics import MetricsWriter, format_terms, plot_loss_curves
 from jaxstyle.training.steps import check_ema, start_average, train_chunk_for
-from jaxstyle.training.terms import cross_partner
+from jaxstyle.training.terms import check_weights, cross_partner
 
 
 class TrainingError(RuntimeError):
@@ -130,6 +128,8 @@ def _setup(config: ml_collections.ConfigDict, workdir: pathlib.Path) -> _Session
     branches = enabled_branches(config)
     ModelConfig.from_config(config)  # rejects bad sizes before any data work
     ema = check_ema(float(tc.ema))  # and a bad average
+    if "stylizer" in branches:
+        check_weights(LossConfig.from_config(config))  # and a stylizer with nothing to learn
     ds = load_data(config)
     loss_cfg = LossConfig.from_config(config, ds.std)
     model_cfg = run_files.model_config(config, ds.actions, ds.styles)
@@ -167,7 +167,11 @@ def _restore(ckpt: Checkpoints, train_state: dict[str, Any], mesh) -> tuple[int,
     latest = ckpt.latest_step()
     if latest is None:
         return 0, train_state
-    target, started = _restore_target(ckpt, latest, train_state)
+    target = ckpt.restore_target(latest, train_state)
+    started = [b for b, entry in train_state.items() if "ema" in entry and "ema" not in target[b]]
+    for branch in started:
+        logging.warning("%s/%d holds no running average of the %s's weights; train.ema starts it from the "
+                        "weights of that step", ckpt.directory, latest, branch)
     try:
         restored = ckpt.restore(latest, target)
     except Exception as e:  # orbax raises many types for a mismatched tree
@@ -182,25 +186,6 @@ def _restore(ckpt: Checkpoints, train_state: dict[str, Any], mesh) -> tuple[int,
         elif "ema" not in train_state[branch]:  # switched off: the saved average is left behind
             restored[branch].pop("ema", None)
     return start, sharding.replicate(restored, mesh)
-
-
-def _restore_target(ckpt: Checkpoints, step: int, train_state: dict[str, Any]) -> tuple[dict[str, Any], list[str]]:
-    """The tree to restore the checkpoint of `step` into, with a running average ("ema") where the checkpoint
-    holds one, and the branches whose average this run starts (train.ema on, none saved)."""
-    try:
-        saved = ckpt.entries(step)
-    except Exception:  # no readable metadata: the restore below names the checkpoint and the cause
-        saved = {}
-    target, started = {"step": np.asarray(0, np.int64)}, []
-    for branch, entry in train_state.items():
-        core = {"params": entry["params"], "opt_state": entry["opt_state"]}
-        has_average = "ema" in saved.get(branch, ())
-        target[branch] = {**core, "ema": entry["params"]} if has_average else core
-        if "ema" in entry and not has_average:
-            started.append(branch)
-            logging.warning("%s/%d holds no running average of the %s's weights; train.ema starts it from "
-                            "the weights of that step", ckpt.directory, step, branch)
-    return target, started
 
 
 def chunk_length(tc: ml_collections.ConfigDict, start: int, evaluate: bool, most: int = STEPS_PER_CALL) -> int:
@@ -224,7 +209,9 @@ def _run(s: _Session) -> None:
         s.train_state, metrics = s.chunk(s.train_state, _chunk_batches(s, steps), steps)
         pending.append(metrics)
         done = first + k
-        if not _is_boundary(tc, done, s.num_steps, s.branches):
+        log, ckpt = _due(done, tc.log_every, s.num_steps), _due(done, tc.checkpoint_every, s.num_steps)
+        evaluate = "stylizer" in s.branches and _due(done, tc.eval_every, s.num_steps)
+        if not (log or ckpt or evaluate):
             s.progress.update(k)
             continue
         values = _fetch(pending, done - k * len(pending), s)
@@ -232,12 +219,12 @@ def _run(s: _Session) -> None:
         for name, v in values.items():
             window.setdefault(name, []).append(v)
         s.progress.update(k, format_terms({n: float(v[-1]) for n, v in values.items() if n.endswith("/loss")}))
-        if done % int(tc.log_every) == 0 or done == s.num_steps:
+        if log:
             _log(s, done, window, timer)
             window = {}
-        if "stylizer" in s.branches and (done % int(tc.eval_every) == 0 or done == s.num_steps):
+        if evaluate:
             _evaluate(s, done)
-        if done % int(tc.checkpoint_every) == 0 or done == s.num_steps:
+        if ckpt:
             _fit_latent_prior(s)
             s.ckpt.save(done, {"step": np.asarray(done, np.int64), **s.train_state})
             s.last_good = done
@@ -259,9 +246,8 @@ def _used_weights(branch_state: dict[str, Any]):
     return branch_state.get("ema", branch_state["params"])
 
 
-def _is_boundary(tc, done: int, num_steps: int, branches: list[str]) -> bool:
-    every = [int(tc.log_every), int(tc.checkpoint_every)] + ([int(tc.eval_every)] if "stylizer" in branches else [])
-    return done == num_steps or any(done % e == 0 for e in every)
+def _due(done: int, every, num_steps: int) -> bool:
+    return done % int(every) == 0 or done == num_steps
 
 
 def _chunk_batches(s: _Session, steps: np.ndarray) -> dict[str, jax.Array]:

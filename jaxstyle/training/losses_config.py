@@ -23,8 +23,8 @@ def _from_config(cls, config: Any, std=None):
 
 def _position_scale(self, joints: int):
     """[J, 3] weights of the stylizer's position errors (None: plain standardised units). With
-    loss.file_units each coordinate weighs as its standard deviation: errors count as in file units, so a
-    root that drifts costs what it costs in the world, not 1/std of it."""
+    loss.file_units each coordinate weighs as its standard deviation: errors count as in file units, so a root that
+    drifts costs what it costs in the world, not 1/std of it."""
     if not self.file_units:
         return None
     if len(self.scale) != joints * 3:

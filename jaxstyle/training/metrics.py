@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 import json
+import logging as pylogging
 import pathlib
 import time
+
+from absl import logging
 
 
 class MetricsWriter:
@@ -40,11 +43,29 @@ def format_terms(values: dict[str, float]) -> str:
     return " | ".join(f"{b}: {' '.join(t)}" for b, t in branches.items())
 
 
+class _DropLibraryInfo(pylogging.Filter):
+    """Keeps the terminal readable: orbax's per-save INFO lines are dropped, warnings and errors kept."""
+
+    def __init__(self, fragments: tuple[str, ...]):
+        super().__init__()
+        self.fragments = fragments
+
+    def filter(self, record: pylogging.LogRecord) -> bool:
+        if record.levelno >= pylogging.WARNING:
+            return True
+        return not any(f in record.pathname for f in self.fragments)
+
+
+def quiet_libraries(fragments: tuple[str, ...] = ("/orbax/",)) -> None:
+    """Drops INFO/DEBUG records logged from files whose path contains any of `fragments`."""
+    handler = logging.get_absl_handler()
+    if not any(isinstance(f, _DropLibraryInfo) for f in handler.filters):
+        handler.addFilter(_DropLibraryInfo(fragments))
+
+
 def plot_loss_curves(records: list[dict], path: pathlib.Path) -> None:
     """One panel per branch with every loss term over steps (log scale), plus the feature accuracy."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from jaxstyle.render import plt, save_figure
 
     train = [r for r in records if any("/" in k and not k.startswith("eval/") for k in r)]
     evals = [r for r in records if any(k.startswith("eval/") for k in r)]
@@ -73,8 +94,4 @@ def plot_loss_curves(records: list[dict], path: pathlib.Path) -> None:
         ax.set_title("validation nearest-class-mean accuracy")
         ax.set_xlabel("step")
         ax.legend(fontsize=7)
-    fig.tight_layout()
-    tmp = path.with_suffix(".partial.png")
-    fig.savefig(tmp, dpi=90)
-    plt.close(fig)
-    tmp.replace(path)
+    save_figure(fig, path, dpi=90)

@@ -1,13 +1,6 @@
-"""The files beside the checkpoints that make a run directory self-contained.
-
-<workdir>/config.json     the resolved config
-<workdir>/dataset.json    dataset identity (cache key), settings, label names, standardisation, split,
-                          and the joint map of a folder dataset trained with one
-<workdir>/train.txt, val.txt   the split as file names
-<workdir>/skeleton.bvh    one frame of a training clip's skeleton (the template for BVH output)
-
-``eval.py`` and ``python -m jaxstyle`` rebuild everything from these.
-"""
+"""The files beside the checkpoints that make a run directory self-contained (eval.py and the cli rebuild
+everything from them): config.json (resolved), dataset.json (cache key, settings, labels, standardisation, split,
+joint map), train.txt/val.txt and skeleton.bvh (the template for BVH output)."""
 
 from __future__ import annotations
 
@@ -23,10 +16,6 @@ from jaxstyle import bvh, retarget
 from jaxstyle.config import upgrade
 from jaxstyle.data import MotionDataset, synthetic
 from jaxstyle.models import ModelConfig
-
-# Config sections that must match for a checkpoint to be resumed or evaluated.
-STRUCTURAL = ("model", "data", "dataset")
-
 
 class RunError(ValueError):
     """A run directory that cannot be used; the message says why and what to do."""
@@ -62,11 +51,8 @@ def write(workdir: pathlib.Path, config: ml_collections.ConfigDict, ds: MotionDa
 
 
 def action_frames(ds: MotionDataset) -> dict[str, int]:
-    """Per action with training windows, the median valid frames of those windows.
-
-    Actions whose clips are shorter than a window (Xia's punches: 20-25 of 32 frames) train the
-    generator on masked windows only, so its frames past that length are never fitted.
-    """
+    """Per action with training windows, their median valid frames: the generator's frames past it are
+    never fitted (Xia's punches: 20-25 of 32 frames)."""
     train = np.asarray(ds.train_indices)
     actions, lengths = np.asarray(ds.action)[train], np.asarray(ds.lengths)[train]
     return {name: int(np.median(lengths[actions == a])) for a, name in enumerate(ds.actions)

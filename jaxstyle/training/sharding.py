@@ -1,8 +1,6 @@
 """Data parallelism: a mesh over the batch axis, replicated parameters, batches split across devices.
 
-On several hosts, every process draws the same global batch indices (same
-seed) and feeds its own slice; ``jax.make_array_from_process_local_data``
-assembles the global array. XLA inserts the gradient all-reduce.
+On several hosts every process draws the same global batch (same seed) and feeds its own slice.
 """
 
 from __future__ import annotations

@@ -44,8 +44,7 @@ def make_train_step(branch: str, graphdef: nnx.GraphDef, tx: optax.GradientTrans
 @functools.lru_cache(maxsize=16)
 def train_chunk_for(graphdefs: tuple[tuple[str, nnx.GraphDef], ...], learning_rate: float, grad_clip: float,
                     cfg: LossConfig, seed: int, ema: float = 0.0):
-    """(optimizer, jitted chunk) of the (branch, graphdef) pairs; cached, so runs of one config in a process
-    compile once."""
+    """(optimizer, jitted chunk) of the (branch, graphdef) pairs, cached: one config compiles once a process."""
     tx = make_optimizer(learning_rate, grad_clip)
     return tx, make_train_chunk(dict(graphdefs), tx, cfg, seed, ema)
 
@@ -79,12 +78,11 @@ def make_train_chunk(graphdefs: dict[str, nnx.GraphDef], tx: optax.GradientTrans
                      seed: int, ema: float = 0.0):
     """One jitted call running consecutive train steps of every branch: (state, batches, steps) -> (state, metrics).
 
-    ``state`` is {branch: {"params", "opt_state"}} (donated); ``batches`` a batch
-    whose arrays have a leading chunk axis [K, B, ...]; ``steps`` [K] the step
-    numbers. Step s of a branch uses the key fold_in(branch_key(seed, branch), s),
-    so a chunk computes exactly what K single steps would. ``metrics`` are
-    {branch: {term: [K]}}, left on the device. With ``ema`` (train.ema) each branch's state also holds
-    "ema", the running average of its weights (``averaged``), which the steps themselves never read.
+    ``state`` is {branch: {"params", "opt_state"}} (donated); ``batches`` a batch whose arrays have a leading chunk
+    axis [K, B, ...]; ``steps`` [K] the step numbers. Step s of a branch uses the key fold_in(branch_key(seed,
+    branch), s), so a chunk computes exactly what K single steps would. ``metrics`` are {branch: {term: [K]}}, left
+    on the device. With ``ema`` (train.ema) each branch's state also holds "ema", the running average of its weights
+    (``averaged``), which the steps themselves never read.
     """
     singles = {b: make_train_step(b, graphdef, tx, cfg, jit=False) for b, graphdef in graphdefs.items()}
 

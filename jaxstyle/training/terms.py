@@ -1,12 +1,12 @@
 """The stylizer's loss terms: one function per term, registered under the name of its weight, ``loss.<name>``.
 
-``stylizer_loss`` adds the terms whose weight is non-zero, in the order they are registered here. A new
-term is one function decorated with ``@term("name")`` and one option ``loss.name`` in jaxstyle/config.py.
+``stylizer_loss`` adds the terms whose weight is non-zero, in the order they are registered here. A new term is one
+function decorated with ``@term("name")`` and one option ``loss.name`` in jaxstyle/config.py.
 
-A batch is a dict of arrays: ``motion`` [B, T, J, 3] standardised positions, ``mask`` [B, T], ``style``
-[B] and ``action`` [B] labels (and, for loss.pair, ``target`` and ``target_valid``). Batches come from
-the balanced sampler in 2 x 2 squares (s, a), (s, a'), (s', a), (s', a'); the partner functions below
-pick, for every window, another window of its square.
+A batch is a dict of arrays: ``motion`` [B, T, J, 3] standardised positions, ``mask`` [B, T], ``style`` [B] and
+``action`` [B] labels (and, for loss.pair, ``target`` and ``target_valid``). Batches come from the balanced sampler
+in 2 x 2 squares (s, a), (s, a'), (s', a), (s', a'); the partner functions below pick, for every window, another
+window of its square.
 """
 
 from __future__ import annotations
@@ -151,6 +151,7 @@ def stylizer_loss(graphdef: nnx.GraphDef, params: nnx.State, batch: Batch, key: 
                   cfg: LossConfig) -> tuple[jax.Array, dict[str, jax.Array]]:
     """Total loss and its terms for the stylizer branch: every registered term with a non-zero weight."""
     del key  # the stylizer is deterministic
+    check_weights(cfg)
     c = Context(nnx.merge(graphdef, params, copy=True), batch, cfg)
     terms, total = {}, None
     for name, fn in TERMS.items():
@@ -158,10 +159,14 @@ def stylizer_loss(graphdef: nnx.GraphDef, params: nnx.State, batch: Batch, key: 
         if weight:
             terms[name] = fn(c)
             total = weight * terms[name] if total is None else total + weight * terms[name]
-    if total is None:
+    return total, terms
+
+
+def check_weights(cfg: LossConfig) -> None:
+    """ValueError unless some stylizer term has a non-zero weight."""
+    if not any(getattr(cfg, name) for name in TERMS):
         raise ValueError("every stylizer loss weight is 0: set at least one of "
                          + ", ".join(f"loss.{n}" for n in TERMS))
-    return total, terms
 
 
 def generator_loss(graphdef: nnx.GraphDef, params: nnx.State, batch: Batch, key: jax.Array,
