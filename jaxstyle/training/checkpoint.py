@@ -61,9 +61,8 @@ class Checkpoints:
         params = self.manager.item_metadata(step).tree.get("stylizer", {}).get("params", {})
         if not any(_get(params, old) is not None for _, old in LEGACY_PATHS):
             return self.manager.restore(step, args=ocp.args.StandardRestore(target))
-        then = [(new, old) for new, old in LEGACY_PATHS]
-        restored = self.manager.restore(step, args=ocp.args.StandardRestore(_moved(target, then)))
-        return _moved(restored, [(old, new) for new, old in then])
+        restored = self.manager.restore(step, args=ocp.args.StandardRestore(_moved(target, list(LEGACY_PATHS))))
+        return _moved(restored, [(old, new) for new, old in LEGACY_PATHS])
 
     def close(self) -> None:
         self.manager.wait_until_finished()
