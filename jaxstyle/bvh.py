@@ -598,3 +598,27 @@ def _check_file_order(parents: np.ndarray, children: dict[int, list[int]]) -> No
 def select_frames(motion: Motion, frames: slice | np.ndarray) -> Motion:
     """A copy holding only the given frames."""
     return dataclasses.replace(motion, values=motion.values[frames])
+
+
+def scale_bones(motion: Motion, factors: dict[str, float], root_path: float = 1.0) -> Motion:
+    """The motion on a skeleton of other proportions, same rotations: the offset of each joint named in `factors`,
+    and of every joint and End Site below it, times its factor (the nearest named ancestor's wins); the root's
+    position channels times `root_path`.
+
+    E.g. ``{"LeftUpLeg": 1.3, "RightUpLeg": 1.3}, root_path=1.3`` gives longer legs and the longer strides a
+    capture of that body would have.
+    """
+    unknown = sorted(set(factors) - set(motion.names))
+    if unknown:
+        raise BVHError(f"scale_bones: {', '.join(unknown)} are not joints of this skeleton")
+    factor = np.ones(motion.num_joints)
+    for j in range(motion.num_joints):  # parents come first in file order
+        name, parent = motion.names[j], int(motion.parents[j])
+        factor[j] = factors.get(name, factor[parent] if parent >= 0 else 1.0)
+    values = motion.values.copy()
+    for j in np.flatnonzero(motion.parents < 0):
+        for name, column in zip(motion.channels[j], motion.channel_columns()[j]):
+            if name.endswith("position"):
+                values[:, column] *= root_path
+    return dataclasses.replace(motion, offsets=motion.offsets * factor[:, None], values=values,
+                               end_sites=[(j, np.asarray(o) * factor[j]) for j, o in motion.end_sites])

@@ -18,6 +18,7 @@ import pathlib
 import shutil
 import sys
 import tempfile
+import warnings
 from typing import Iterator
 
 import numpy as np
@@ -157,6 +158,19 @@ def _staging(directory: pathlib.Path) -> Iterator[pathlib.Path]:
         shutil.rmtree(tmp, ignore_errors=True)
 
 
+@contextlib.contextmanager
+def _warnings_to_stderr(category: type[Warning]) -> Iterator[None]:
+    """Warnings of `category` raised inside as one ``warning:`` line each on stderr."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", category)
+        yield
+    for w in caught:
+        if issubclass(w.category, category):
+            print(f"warning: {w.message}", file=sys.stderr)
+        else:
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+
+
 def _read_back(path: pathlib.Path, joints, points) -> np.ndarray:
     """The model-joint positions [F, 21, 3] of a written BVH, read back from the file."""
     return retarget.place_points(*bvh.world_transforms(bvh.read(path)), joints, points)
@@ -193,7 +207,8 @@ def _stylize(args) -> None:
     print(f"{_describe(run)}: {content.path} ({content.motion.num_frames} frames, "
           f"{content.fps:.0f} fps) {_in_style(run, style)}"
           + ("" if strength == 1.0 else f" at strength {strength:g}"))
-    positions, views = transfer.stylize(run, content, style, strength)
+    with _warnings_to_stderr(transfer.DomainWarning):
+        positions, views = transfer.stylize(run, content, style, strength)
     restyled = transfer.restyled_bvh(content, positions, steps=steps, plant=not args.no_plant)
     with _staging(out.parent) as tmp:
         bvh.write(tmp / out.name, restyled.motion)
@@ -207,10 +222,13 @@ def _stylize(args) -> None:
             names = render.animate([views[k] for k in shown], tmp / (out.stem + ".gif"), titles=titles,
                                    fps=run.fps)
             written += [out.parent / pathlib.Path(n).name for n in names]
-    mean, worst = _fit(reached, positions, restyled.height)
-    print(f"IK on the content's skeleton: the written BVH is off the predicted positions by {100 * mean:.2f} % "
-          f"of the skeleton's height on average, {100 * worst:.2f} % at most"
-          + ("" if args.no_plant else " (planted feet included)"))
+    mean, worst = _fit(reached, restyled.targets, restyled.height)
+    print(f"IK on the content's skeleton: the written BVH is off its targets by {100 * mean:.2f} % of the "
+          f"skeleton's height on average, {100 * worst:.2f} % at most")
+    if not args.no_plant:
+        mean, worst = _fit(reached, positions, restyled.height)
+        print(f"with the content's planted feet held still it is off the raw prediction by {100 * mean:.2f} % on "
+              f"average, {100 * worst:.2f} % at most")
     skate = [100 * contacts.skate(p, restyled.contact, content.fps) / restyled.height
              for p in (content.positions, positions, reached)]
     print(f"foot skate (mean horizontal speed of a foot joint while the content's foot is planted, % of the "
@@ -245,12 +263,13 @@ def _generate(args) -> None:
     run = _load_run(args, ("generator", "stylizer") if style is not None else ("generator",))
     if args.action not in run.actions:
         raise _UsageError(f"unknown action {args.action!r}; this run knows: {', '.join(run.actions)}")
-    size = transfer.training_size(run)
+    body = transfer.training_body(run)
     frames = _frames(args.seconds, run.fps)
-    motions = transfer.generate(run, args.action, style, args.n, args.seed, size=size, frames=frames)
+    motions = transfer.generate(run, args.action, style, args.n, args.seed, body=body, frames=frames)
     if isinstance(style, transfer.Clip):
         template, joints, points = style.motion, style.joints, style.points
-        reference_view = transfer.model_frame(run, style, size).to_model(style.positions) * (style.size / size)
+        frame = transfer.model_frame(run, style, body)
+        reference_view = frame.to_model(style.positions) / frame.scale
     else:
         template = transfer.load_clip_template(run)
         joints, points = retarget.model_points(template, run.joint_map, source=str(run.workdir / "skeleton.bvh"))

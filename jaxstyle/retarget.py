@@ -7,6 +7,7 @@ in End Sites rather than joints.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import re
@@ -161,3 +162,122 @@ def bone_height(positions: np.ndarray) -> float:
     legs = 0.5 * (chain(_SIZE_CHAINS[0]) + chain(_SIZE_CHAINS[1]))
     return float(np.median(legs + chain(_SIZE_CHAINS[2])))
 
+
+
+# -- proportions and rest pose: a pose carried onto another body -----------------------------
+# The network has only seen the body it was trained on. A clip on another skeleton is carried onto
+# that body, and the result back onto the clip's own, by its joint positions (``repose``):
+# - proportions: every model joint keeps its direction from its model parent and its bone is scaled
+#   by the ratio of the two bodies' lengths; the root's path (above the floor) by the ratio of leg
+#   lengths;
+# - rest pose: where the joints sit on the pelvis (the hips and the spine's base) and on the chest
+#   (the shoulders and the neck) is a choice of each skeleton (100STYLE's hips sit level with its
+#   root, Xia's below and in front of it). Those bones are turned, in a frame of their segment, from
+#   the clip's rest direction to the body's (``Body.rest``: the skeleton with all rotations zero).
+#   The limbs' directions are the pose itself and are carried as they are, so an A-pose or a T-pose
+#   rest, or other joint axes, change nothing.
+# On the body's own skeleton both are the identity, to rounding.
+
+_LEGS = (("LeftUpLeg", "LeftLeg", "LeftFoot"), ("RightUpLeg", "RightLeg", "RightFoot"))
+# Segments whose bones leave one joint together: (origin, left, right, up); the frame's x axis runs from the right
+# joint to the left one, y towards `up`. Their bones are the origin's children.
+_SEGMENTS = tuple(tuple(skeleton.model_index(n) for n in names) for names in
+                  (("Hips", "LeftUpLeg", "RightUpLeg", "Spine"), ("Spine1", "LeftArm", "RightArm", "Neck1")))
+
+
+@dataclasses.dataclass(frozen=True)
+class Body:
+    """The proportions and rest pose of a body on the 21 model joints."""
+
+    bones: np.ndarray  # [21] or [F, 21]: each model joint's distance from its model parent (the root's: 0)
+    leg: float         # hip to ankle, mean of both legs: the measure the root's path is scaled by
+    rest: np.ndarray   # [21, 3] the model joints with every rotation of the skeleton zero
+
+    def fixed(self) -> "Body":
+        """The same body with each bone at its median length over frames."""
+        bones = self.bones if self.bones.ndim == 1 else np.median(self.bones, axis=0)
+        return dataclasses.replace(self, bones=bones)
+
+
+def rest_pose(motion: bvh.Motion, joints: list[int], points: np.ndarray) -> np.ndarray:
+    """The model joints [21, 3] of a skeleton with all its rotations zero, root at the origin (``model_points``)."""
+    rest = motion.with_animation(quat.identity((1, motion.num_joints), np.float64), np.zeros((1, 3)))
+    return place_points(*bvh.world_transforms(rest), joints, points)[0]
+
+
+def body_of(positions: np.ndarray, rest: np.ndarray) -> Body:
+    """The body of model positions [F, 21, 3] on a skeleton whose rest pose is `rest` [21, 3]: its bone lengths
+    frame by frame and its median leg length."""
+    positions = np.asarray(positions, np.float64)
+    parents = np.asarray(skeleton.MODEL_PARENTS)
+    bones = np.zeros(positions.shape[:2])
+    bones[:, 1:] = np.linalg.norm(positions[:, 1:] - positions[:, parents[1:]], axis=-1)
+    legs = [bones[:, [skeleton.model_index(n) for n in chain[1:]]].sum(axis=1) for chain in _LEGS]
+    return Body(bones=bones, leg=float(np.median(0.5 * (legs[0] + legs[1]))), rest=np.asarray(rest, np.float64))
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    return v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-12)
+
+
+def _segment_frame(p: np.ndarray, origin: int, left: int, right: int, up: int) -> np.ndarray:
+    """Orthonormal frames [..., 3, 3] (columns x, y, z) of a segment of positions [..., 21, 3]."""
+    x = _unit(p[..., left, :] - p[..., right, :])
+    y = p[..., up, :] - p[..., origin, :]
+    y = _unit(y - (y * x).sum(-1, keepdims=True) * x)
+    return np.stack([x, y, np.cross(x, y)], axis=-1)
+
+
+def _children(joint: int) -> list[int]:
+    return [k for k, parent in enumerate(skeleton.MODEL_PARENTS) if parent == joint]
+
+
+def _placement_turns(source: Body, target: Body) -> dict[int, np.ndarray]:
+    """Per segment bone (child joint), the turn [4] in its segment's frame from the source's rest direction to the
+    target's."""
+    turns = {}
+    for origin, *axes in _SEGMENTS:
+        frames = [_segment_frame(body.rest, origin, *axes) for body in (source, target)]
+        for j in _children(origin):
+            here = [f.T @ (body.rest[j] - body.rest[origin]) for f, body in zip(frames, (source, target))]
+            turns[j] = quat.between(here[0], here[1])
+    return turns
+
+
+def repose(positions: np.ndarray, source: Body, target: Body) -> np.ndarray:
+    """The pose of model positions [F, 21, 3] on body `source` (floor at y = 0), put on body `target`.
+
+    Each joint keeps its direction from its model parent, or for the bones of the pelvis and the chest turns it in
+    the segment's frame from the source's rest direction to the target's. Each bone is scaled by the ratio of the
+    two bodies' lengths (per frame where a body's bones are [F, 21]), so positions with the source's own bones get
+    the target's exactly, and a network's prediction on the source body keeps its own small departures from it.
+    The root moves by target.leg / source.leg about the origin.
+    """
+    p = np.asarray(positions, np.float64)
+    parents = np.asarray(skeleton.MODEL_PARENTS)
+    vectors = p[:, 1:] - p[:, parents[1:]]
+    directions = np.zeros_like(p)
+    directions[:, 1:] = _unit(vectors)
+    lengths = np.zeros(p.shape[:2])
+    ratio = np.broadcast_to(target.bones, p.shape[:2])[:, 1:] / np.broadcast_to(source.bones, p.shape[:2])[:, 1:]
+    lengths[:, 1:] = np.linalg.norm(vectors, axis=-1) * ratio
+    turns = _placement_turns(source, target)
+    for origin, *axes in _SEGMENTS:
+        frame = _segment_frame(p, origin, *axes)
+        for j in _children(origin):
+            local = np.einsum("fji,fj->fi", frame, directions[:, j])
+            turned = quat.mul_vec(np.broadcast_to(turns[j], local.shape[:-1] + (4,)), local)
+            directions[:, j] = np.einsum("fij,fj->fi", frame, turned)
+    out = np.empty_like(p)
+    out[:, skeleton.ROOT] = p[:, skeleton.ROOT] * (target.leg / source.leg)
+    for j, parent in enumerate(parents):
+        if parent >= 0:
+            out[:, j] = out[:, parent] + lengths[:, j, None] * directions[:, j]
+    return out
+
+
+def short_bones(body: Body, size: float, fraction: float = 1e-3) -> list[str]:
+    """`Parent-child` names of the model bones of `body` shorter than `fraction` of `size` (no direction to carry)."""
+    rest = body.fixed().bones
+    return [f"{skeleton.MODEL_NAMES[p]}-{skeleton.MODEL_NAMES[j]}" for j, p in enumerate(skeleton.MODEL_PARENTS)
+            if p >= 0 and rest[j] < fraction * size]

@@ -3,12 +3,14 @@
 The networks see fixed windows of canonically placed, standardised 21-joint positions at the run's frame rate and
 body size. This module does the rest for a clip of any length, frame rate, size and skeleton:
 
-1. map the file's skeleton onto the model joints (``retarget``), scale it to the training body size (bone
-   lengths, not posture), ground it, and resample it to the run's frame rate;
+1. map the file's skeleton onto the model joints (``retarget``), ground it, carry the pose onto the body the
+   model was trained on (``retarget.repose``: the training skeleton's bone lengths, the root's path scaled by the
+   ratio of leg lengths; rest poses never enter), and resample it to the run's frame rate;
 2. cut overlapping windows (hop of half a window), place each one as in training, run the model, put each
    result back where its window was;
 3. blend the windows with a raised-cosine weight, so there is no seam where one window hands over to the next;
-4. undo the scale, grounding and resampling: positions on the clip's own frames, in its own units;
+4. undo the resampling, carry the result back onto the clip's own bones and floor: positions on the clip's own
+   frames and body, in its own units;
 5. recover joint rotations on the clip's own skeleton by inverse kinematics
    (``kinematics.inverse_kinematics``), warm-started from its own rotations fitted bone by bone to the result,
    with the feet held still where the content's feet were planted (``contacts``).
@@ -18,6 +20,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import warnings
 
 import jax
 import numpy as np
@@ -34,8 +37,19 @@ IK_STEPS = 30
 WINDOWS_PER_CALL = 16
 
 
+# A clip whose mean standardised position of a joint lies further than this many training standard
+# deviations from the training windows' mean is reported as outside what the model was trained on
+# (``domain_distances``). For the bundled model Xia's own 48 clips reach at most 6.0 (a stooped old
+# jump's spine); the 100STYLE clip in ../shared reached 20.5 before retargeting and 2.5 after.
+DOMAIN_SDS = 8.0
+
+
 class TransferError(ValueError):
     """An input that the model cannot be applied to; the message names it and says what to do."""
+
+
+class DomainWarning(UserWarning):
+    """A clip the model can be applied to, but whose poses lie outside those it was trained on."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -47,7 +61,7 @@ class Clip:
     joints: list[int]          # file joint of each model joint
     points: np.ndarray         # [21, 3] point of each model joint in its file joint's frame
     positions: np.ndarray      # [F, 21, 3] world positions of the model joints, file units
-    size: float                # bone height (retarget.bone_height), file units
+    body: retarget.Body        # its bone lengths per frame, file units
 
     @property
     def fps(self) -> float:
@@ -69,14 +83,20 @@ def load_clip_from_motion(motion: bvh.Motion, path: str, joint_map: dict[str, st
     size = retarget.bone_height(positions)
     if not np.isfinite(size) or size <= 0:
         raise TransferError(f"{path}: the skeleton has zero-length legs and spine; cannot scale it")
-    return Clip(path=path, motion=motion, joints=joints, points=points, positions=positions, size=size)
+    body = retarget.body_of(positions, retarget.rest_pose(motion, joints, points))
+    short = retarget.short_bones(body, size)
+    if short:
+        raise TransferError(f"{path}: the joint map puts both ends of {', '.join(short)} on one point, so the "
+                            "bone has no direction; map those model joints onto different joints")
+    return Clip(path=path, motion=motion, joints=joints, points=points, positions=positions, body=body)
 
 
-def training_size(run: Run) -> float:
-    """Bone height of the skeleton the run was trained on (from its skeleton.bvh)."""
+def training_body(run: Run) -> retarget.Body:
+    """The body the run was trained on: the bone lengths of its skeleton.bvh on the model joints."""
     template = load_clip_template(run)
-    return retarget.bone_height(retarget.model_positions(template, run.joint_map,
-                                                         source=str(run.workdir / "skeleton.bvh")))
+    joints, points = retarget.model_points(template, run.joint_map, source=str(run.workdir / "skeleton.bvh"))
+    positions = retarget.place_points(*bvh.world_transforms(template), joints, points)
+    return retarget.body_of(positions, retarget.rest_pose(template, joints, points)).fixed()
 
 
 def load_clip_template(run: Run) -> bvh.Motion:
@@ -89,20 +109,30 @@ def load_clip_template(run: Run) -> bvh.Motion:
 
 @dataclasses.dataclass(frozen=True)
 class ModelFrame:
-    """How a clip was moved into the model's frame: p_model = (p - floor) * scale, resampled."""
+    """How a clip is moved into the model's frame and back.
+
+    In: the floor to y = 0, the pose onto the model's body (``retarget.repose``), resampled to the model's frame
+    rate. Back: resampled to the clip's frames, the pose onto the clip's own bones frame by frame, the floor back.
+    """
 
     floor: float
-    scale: float
+    clip: retarget.Body    # the clip's bones per source frame
+    model: retarget.Body   # the training skeleton's
     sample_at: np.ndarray  # [F'] fractional source frames of the model frames
     frames: int            # source frames
 
+    @property
+    def scale(self) -> float:
+        """Model units per clip unit, by leg length: the factor the root's path is scaled by."""
+        return self.model.leg / self.clip.leg
+
     def to_model(self, positions: np.ndarray) -> np.ndarray:
-        shifted = (positions - np.array([0.0, self.floor, 0.0])) * self.scale
-        return preprocess.interpolate_frames(shifted, self.sample_at)
+        shifted = positions - np.array([0.0, self.floor, 0.0])
+        return preprocess.interpolate_frames(retarget.repose(shifted, self.clip, self.model), self.sample_at)
 
     def from_model(self, positions: np.ndarray) -> np.ndarray:
         back = preprocess.unresample(positions, self.sample_at, self.frames)
-        return back / self.scale + np.array([0.0, self.floor, 0.0])
+        return retarget.repose(back, self.model, self.clip) + np.array([0.0, self.floor, 0.0])
 
 
 def sample_positions(frames: int, src_fps: float, dst_fps: float) -> np.ndarray:
@@ -114,11 +144,12 @@ def sample_positions(frames: int, src_fps: float, dst_fps: float) -> np.ndarray:
     return where
 
 
-def model_frame(run: Run, clip: Clip, size: float) -> ModelFrame:
-    """The model frame of a clip for a run whose training skeleton has bone height `size`."""
+def model_frame(run: Run, clip: Clip, body: retarget.Body) -> ModelFrame:
+    """The model frame of a clip for a run trained on `body` (``training_body``)."""
     floor = float(clip.positions[:, list(skeleton.FOOT_JOINTS), 1].min())
     sample_at = sample_positions(clip.motion.num_frames, clip.fps, run.fps)
-    frame = ModelFrame(floor=floor, scale=size / clip.size, sample_at=sample_at, frames=clip.motion.num_frames)
+    frame = ModelFrame(floor=floor, clip=clip.body, model=body, sample_at=sample_at,
+                       frames=clip.motion.num_frames)
     if len(sample_at) < MIN_FRAMES:
         seconds = clip.motion.num_frames / clip.fps
         raise TransferError(f"{clip.path}: {clip.motion.num_frames} frames ({seconds:.2f} s) make "
@@ -164,25 +195,49 @@ def blend(pieces: np.ndarray, lengths: np.ndarray, starts: np.ndarray, frames: i
     return total / weight.reshape((-1,) + (1,) * (pieces.ndim - 2))
 
 
-def reference_code(run: Run, clip: Clip, size: float) -> np.ndarray:
+def reference_code(run: Run, clip: Clip, body: retarget.Body) -> np.ndarray:
     """The style code [21, D] of a reference clip: the mean of the codes of its windows."""
-    positions = model_frame(run, clip, size).to_model(clip.positions)
+    positions = model_frame(run, clip, body).to_model(clip.positions)
     windows, lengths, _, _ = placed_windows(positions, run.window, max(1, run.window // 2))
     mask = preprocess.length_mask(lengths, run.window)
     codes = batching.over_batches(run.style_code, run.normalize(windows), mask, size=WINDOWS_PER_CALL)
     return codes.mean(axis=0)
 
 
-def style_code(run: Run, style: Clip | str, size: float | None) -> np.ndarray:
-    """The style code [21, D] of a reference clip (`size`: the training skeleton's bone height), or the
+def style_code(run: Run, style: Clip | str, body: retarget.Body | None) -> np.ndarray:
+    """The style code [21, D] of a reference clip (`body`: the training skeleton's, ``training_body``), or the
     learned code of a style named by its label (runs with ``Run.codes_per_style``)."""
     if not isinstance(style, str):
-        return reference_code(run, style, size)
+        return reference_code(run, style, training_body(run) if body is None else body)
     if style not in run.styles:
         hint = (" (a reference clip is passed as transfer.load_clip(path))"
                 if style.lower().endswith(".bvh") or os.path.exists(style) else "")
         raise TransferError(f"unknown style {style!r}; this run knows: {', '.join(run.styles)}{hint}")
     return run.style_code(None, labels=np.asarray([run.styles.index(style)]))[0]
+
+
+def domain_distances(run: Run, positions: np.ndarray) -> np.ndarray:
+    """Per model joint [21], how far a model-frame clip [F, 21, 3] lies from the training windows: the largest
+    coordinate of its mean standardised position over the clip's placed windows, in training standard deviations.
+    """
+    windows, lengths, _, _ = placed_windows(positions, run.window, max(1, run.window // 2))
+    mask = preprocess.length_mask(lengths, run.window)[..., None, None]
+    z = run.normalize(windows).astype(np.float64)
+    mean = (z * mask).sum(axis=(0, 1)) / mask.sum()
+    return np.abs(mean).max(axis=-1)
+
+
+def check_domain(run: Run, positions: np.ndarray, path: str) -> None:
+    """A DomainWarning naming the joints of a model-frame clip that lie beyond DOMAIN_SDS (``domain_distances``)."""
+    distances = domain_distances(run, positions)
+    far = [f"{skeleton.MODEL_NAMES[j]} {distances[j]:.1f}" for j in np.argsort(-distances)
+           if distances[j] > DOMAIN_SDS]
+    if far:
+        warnings.warn(DomainWarning(
+            f"{path}: after retargeting onto the model's body, these joints lie beyond {DOMAIN_SDS:g} training "
+            f"standard deviations on average (joint, SDs): {', '.join(far)}; the model was not trained on such "
+            "poses, so expect a weaker or odd result (check the joint map, or train on this kind of data)"),
+            stacklevel=3)
 
 
 def stylize_positions(run: Run, positions: np.ndarray, code: np.ndarray) -> np.ndarray:
@@ -206,35 +261,43 @@ def stylize(run: Run, content: Clip, style: Clip | str,
     own (0) to the reference's (1, the paper's transfer) and past it (above 1: the difference between the two styles
     exaggerated). Also returns the model-frame views (content, result and, for a reference clip, the reference; at
     the run's frame rate, in the content's units) for rendering.
+
+    Content and reference are carried onto the body the run was trained on (``ModelFrame``), and the result back
+    onto the content's own bones. A DomainWarning names the joints of either that still lie outside the training
+    windows (``check_domain``).
     """
     run.require("stylizer")
     strength = check_strength(strength)
-    size = training_size(run)
-    frame = model_frame(run, content, size)
-    code = style_code(run, style, size)
+    body = training_body(run)
+    frame = model_frame(run, content, body)
+    code = style_code(run, style, body)
     if strength != 1.0:
         if run.label_conditioned:
             raise TransferError(f"strength {strength:g} moves from the content's own style code, which this "
                                 "label-conditioned stylizer cannot read; use strength 1")
-        code = strengthened(reference_code(run, content, size), code, strength)
+        code = strengthened(reference_code(run, content, body), code, strength)
     model_content = frame.to_model(content.positions)
+    check_domain(run, model_content, content.path)
     model_result = stylize_positions(run, model_content, code)
     result = frame.from_model(model_result)
     views = {"content": model_content / frame.scale, "result": model_result / frame.scale}
     if not isinstance(style, str):
-        views["reference"] = model_frame(run, style, size).to_model(style.positions) / frame.scale
+        model_reference = model_frame(run, style, body).to_model(style.positions)
+        check_domain(run, model_reference, style.path)
+        views["reference"] = model_reference / frame.scale
     return result, views
 
 
 def generate(run: Run, action: str, style: Clip | str | None, n: int, seed: int,
-             size: float | None = None, frames: int | None = None) -> np.ndarray:
+             body: retarget.Body | None = None, frames: int | None = None) -> np.ndarray:
     """N motions [n, T, 21, 3] of an action, in the style of a reference clip or a named style when given.
 
     T is one model window, or `frames` when given: longer motions are chained from overlapping windows
     (``chain_windows``). A window holds the frames the generator was trained on for that action
     (``Run.action_frames``: all of them, or fewer for an action whose training clips are shorter, as Xia's punches
-    are). Positions are in the model frame scaled to the reference's units (or the training units without a
-    reference clip), at the run's frame rate.
+    are). Positions are in the model frame at the run's frame rate, on the reference clip's body (its bone lengths,
+    in its units; ``retarget.repose``) or, without a reference clip, on the training body (`body`, default
+    ``training_body(run)``).
     """
     run.require("generator")
     if action not in run.actions:
@@ -245,17 +308,18 @@ def generate(run: Run, action: str, style: Clip | str | None, n: int, seed: int,
     if frames is not None and frames < MIN_FRAMES:
         raise TransferError(f"{frames} frames ({frames / run.fps:.2f} s) asked for; at least {MIN_FRAMES} "
                             f"({MIN_FRAMES / run.fps:.2f} s) are needed")
-    size = training_size(run) if size is None else size
+    body = training_body(run) if body is None else body
     code = None
     if style is not None:
         run.require("stylizer")
-        code = style_code(run, style, size)
+        code = style_code(run, style, body)
     if frames is None:
         motion = _window_motions(run, action, n, seed, code)
     else:
         motion, _ = long_motions(run, action, n, seed, frames, code)
-    scale = size / style.size if isinstance(style, Clip) else 1.0
-    return motion / scale
+    if not isinstance(style, Clip):
+        return motion
+    return np.stack([retarget.repose(m, body, style.body.fixed()) for m in motion])
 
 
 def _sample_windows(run: Run, action: str, count: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
@@ -449,6 +513,7 @@ class Restyled:
     motion: bvh.Motion       # the BVH to write
     contact: np.ndarray      # [F, 4] the content's foot contacts (``contacts.detect``)
     height: float            # the content's skeleton height (``retarget.skeleton_height``)
+    targets: np.ndarray      # [F, 21, 3] what the IK fitted: the prediction, with planted feet held still
 
 
 def restyled_bvh(content: Clip, positions: np.ndarray, *, steps: int = IK_STEPS,
@@ -459,7 +524,7 @@ def restyled_bvh(content: Clip, positions: np.ndarray, *, steps: int = IK_STEPS,
     targets, weights = contacts.plant(positions, contact, content.fps) if plant else (positions, None)
     motion = to_bvh(content.motion, content.joints, content.points, targets, content.fps,
                     init_rotations=content.motion.rotations, steps=steps, height=height, weights=weights)
-    return Restyled(motion=motion, contact=contact, height=height)
+    return Restyled(motion=motion, contact=contact, height=height, targets=targets)
 
 
 def _model_pose(motion: bvh.Motion, joints, points, rotations, local_positions) -> np.ndarray:

@@ -82,7 +82,7 @@ STYLE_JUDGES = ("style", "style per action")
 
 def model_view(run, clip) -> np.ndarray:
     """A clip's positions in the model frame, as ``stylize``'s views give them."""
-    frame = transfer.model_frame(run, clip, transfer.training_size(run))
+    frame = transfer.model_frame(run, clip, transfer.training_body(run))
     return frame.to_model(clip.positions) / frame.scale
 
 

@@ -28,9 +28,9 @@ from jaxstyle.evaluation import evaluators, runner
 from jaxstyle.evaluation.config import eval_config
 
 
-def style_probabilities(run, evaluator, clip, positions, size) -> np.ndarray:
+def style_probabilities(run, evaluator, clip, positions, body) -> np.ndarray:
     """Mean softmax of the style evaluator over the windows of clip-frame positions [F, 21, 3]."""
-    model = transfer.model_frame(run, clip, size).to_model(positions)
+    model = transfer.model_frame(run, clip, body).to_model(positions)
     windows, lengths, _, _ = transfer.placed_windows(model, run.window, run.window // 2)
     _, logits = evaluator.predict(run.normalize(windows), lengths, jax.random.key(0))
     p = np.exp(logits - logits.max(-1, keepdims=True))
@@ -55,10 +55,10 @@ def main():
         sys.exit(f"no style evaluator in {folder}; run `python eval.py --ckpt {args.ckpt}` first")
     content_style, action, _ = xia.parse_name(args.content)
     content = transfer.load_clip(data / args.content)
-    size = transfer.training_size(run)
+    body = transfer.training_body(run)
     files = {f.name: f for f in xia.index_files(data)}
     print(f"content {args.content}: evaluator says "
-          f"{run.styles[int(style_probabilities(run, evaluator, content, content.positions, size).argmax())]}")
+          f"{run.styles[int(style_probabilities(run, evaluator, content, content.positions, body).argmax())]}")
     print(f"{'reference':24s} {'predicted':>10s} {'p(reference style)':>19s} {'IK mean %':>9s} {'IK max %':>8s} {'s':>5s}")
     hits = 0
     styles = [s for s in run.styles if s != content_style]
@@ -76,10 +76,10 @@ def main():
         if code != 0:
             print(f"{reference}: stylize failed")
             continue
-        # "IK on the content's skeleton: ... off the predicted positions by M % of ... on average, W % at most"
+        # "IK on the content's skeleton: the written BVH is off its targets by M % of ... on average, W % at most"
         ik = re.search(r"by ([\d.]+) % of the skeleton's height on average, ([\d.]+) % at most", text.getvalue())
         mean, worst = float(ik.group(1)), float(ik.group(2))
-        probs = style_probabilities(run, evaluator, content, np.load(out.with_suffix(".npy")), size)
+        probs = style_probabilities(run, evaluator, content, np.load(out.with_suffix(".npy")), body)
         predicted = run.styles[int(probs.argmax())]
         hits += predicted == style
         print(f"{reference:24s} {predicted:>10s} {probs[run.styles.index(style)]:19.2f} {mean:9.2f} "

@@ -29,6 +29,8 @@ from typing import NamedTuple  # noqa: E402
 
 import pytest  # noqa: E402
 
+from jaxstyle import bvh  # noqa: E402
+
 REPO = pathlib.Path(__file__).resolve().parents[1]
 DATA = REPO.parent / "shared" / "data"
 
@@ -48,6 +50,12 @@ def xia_dir() -> pathlib.Path:
 
 def all_real_bvh() -> list[pathlib.Path]:
     return sorted(DATA.glob("*/*.bvh")) if DATA.is_dir() else []
+
+
+def scaled_segments(motion, legs: float, arms: float):
+    """A Xia/CMU motion with longer or shorter legs (the root's path too) and arms (from the shoulder joints out)."""
+    return bvh.scale_bones(motion, {"LeftUpLeg": legs, "RightUpLeg": legs, "LeftForeArm": arms,
+                                    "RightForeArm": arms}, root_path=legs)
 
 
 class TinyRun(NamedTuple):

@@ -410,3 +410,22 @@ def test_a_skeleton_without_channels_keeps_its_frame_count():
     assert bvh.parse(bvh.to_text(m)).num_frames == 3
     with pytest.raises(bvh.BVHError, match=r"<string>:10: motion values, but the hierarchy declares no channels"):
         bvh.parse(text.replace("0.1\n\n", "0.1\n\n1.0"))
+
+
+def test_scale_bones_scales_each_named_subtree_and_the_root_path():
+    path = DATA / "xia" / "neutral_01_000.bvh"
+    if not path.is_file():
+        pytest.skip(f"real data {path} is absent")
+    motion = bvh.read(path)
+    scaled = bvh.scale_bones(motion, {"LeftUpLeg": 2.0, "LeftForeArm": 0.5}, root_path=3.0)
+    p, q = bvh.world_positions(motion), bvh.world_positions(scaled)
+    i = motion.names.index
+    for child, parent, factor in (("LeftFoot", "LeftLeg", 2.0), ("LeftUpLeg", "LHipJoint", 2.0),
+                                  ("LeftHand", "LeftForeArm", 0.5), ("RightFoot", "RightLeg", 1.0),
+                                  ("Spine1", "Spine", 1.0), ("LeftArm", "LeftShoulder", 1.0)):
+        np.testing.assert_allclose(np.linalg.norm(q[:, i(child)] - q[:, i(parent)], axis=-1),
+                                   factor * np.linalg.norm(p[:, i(child)] - p[:, i(parent)], axis=-1), rtol=1e-9)
+    np.testing.assert_allclose(q[:, 0], 3.0 * p[:, 0], rtol=1e-9)
+    np.testing.assert_array_equal(scaled.rotations, motion.rotations)
+    with pytest.raises(bvh.BVHError, match="Tail are not joints"):
+        bvh.scale_bones(motion, {"Tail": 2.0})

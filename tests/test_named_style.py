@@ -20,8 +20,8 @@ def test_a_named_style_is_the_runs_learned_code_for_that_label(pretrained, punch
     np.testing.assert_array_equal(transfer.style_code(pretrained, "old", None), table[old])
 
     result, views = transfer.stylize(pretrained, punch, "old")
-    size = transfer.training_size(pretrained)
-    frame = transfer.model_frame(pretrained, punch, size)
+    body = transfer.training_body(pretrained)
+    frame = transfer.model_frame(pretrained, punch, body)
     expected = frame.from_model(transfer.stylize_positions(pretrained, frame.to_model(punch.positions), table[old]))
     np.testing.assert_allclose(result, expected, rtol=1e-6, atol=1e-6)
     assert result.shape == punch.positions.shape
@@ -29,7 +29,7 @@ def test_a_named_style_is_the_runs_learned_code_for_that_label(pretrained, punch
     # Another style gives another result; strength mixes from the content's own code as with a clip.
     assert not np.allclose(transfer.stylize(pretrained, punch, "proud")[0], result, atol=1e-3)
     half, _ = transfer.stylize(pretrained, punch, "old", 0.5)
-    own = transfer.reference_code(pretrained, punch, size)
+    own = transfer.reference_code(pretrained, punch, body)
     code = inference.strengthened(own, table[old], 0.5)
     np.testing.assert_allclose(
         half, frame.from_model(transfer.stylize_positions(pretrained, frame.to_model(punch.positions), code)),

@@ -6,7 +6,7 @@ import json
 import numpy as np
 import pytest
 
-from conftest import data_dir
+from conftest import data_dir, scaled_segments
 from jaxstyle import bvh, inference, retarget, skeleton, transfer
 from jaxstyle.cli import main
 
@@ -43,3 +43,32 @@ def test_stylize_without_ckpt_writes_a_bvh_that_an_independent_reader_opens(tmp_
     ours = bvh.world_positions(written)[-1]
     np.testing.assert_allclose(np.stack([theirs[n] for n in written.names]), ours, atol=1e-3)
 
+
+
+def test_a_body_of_other_proportions_restyles_as_the_models_own_body(pretrained):
+    """Long legs and short arms never reach the network: the result is the plain clip's, on the scaled bones."""
+    xia = data_dir("xia")
+    motion, style = bvh.read(xia / "neutral_18_000.bvh"), transfer.load_clip(xia / "old_01_000.bvh")
+    plain = transfer.load_clip_from_motion(motion, "plain.bvh")
+    scaled = transfer.load_clip_from_motion(scaled_segments(motion, legs=1.3, arms=0.75), "scaled.bvh")
+    expected, _ = transfer.stylize(pretrained, plain, style)
+    result, _ = transfer.stylize(pretrained, scaled, style)
+    height = retarget.skeleton_height(plain.positions)
+    back = retarget.repose(result, scaled.body, plain.body)
+    np.testing.assert_allclose(back, expected, atol=1e-4 * height)
+    assert not np.allclose(result, expected, atol=0.01 * height)  # it is written on the scaled bones
+
+
+def test_a_clip_outside_the_training_poses_is_named_joint_by_joint(pretrained):
+    """The 100STYLE clip only scaled as a whole (its hips level with its root) lies far out at the hip joints;
+    retargeted onto the model's body, and Xia's own clips, it does not."""
+    clip = transfer.load_clip(data_dir("100style") / "angry_reference.bvh")
+    frame = transfer.model_frame(pretrained, clip, transfer.training_body(pretrained))
+    floor = clip.positions[:, list(skeleton.FOOT_JOINTS), 1].min()
+    scaled = (clip.positions - [0.0, floor, 0.0]) * frame.scale
+    with pytest.warns(transfer.DomainWarning, match=r"angry_reference.bvh: .*RightUpLeg \d+\.\d"):
+        transfer.check_domain(pretrained, scaled, clip.path)
+    assert transfer.domain_distances(pretrained, frame.to_model(clip.positions)).max() < transfer.DOMAIN_SDS
+    xia = transfer.load_clip(data_dir("xia") / "old_16_000.bvh")  # the farthest of Xia's clips
+    xia_frame = transfer.model_frame(pretrained, xia, transfer.training_body(pretrained))
+    assert transfer.domain_distances(pretrained, xia_frame.to_model(xia.positions)).max() < transfer.DOMAIN_SDS

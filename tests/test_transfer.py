@@ -10,7 +10,7 @@ import sys
 import numpy as np
 import pytest
 
-from conftest import REPO, data_dir
+from conftest import REPO, data_dir, scaled_segments
 from jaxstyle import bvh, kinematics, retarget, skeleton, transfer
 from jaxstyle.cli import main
 from jaxstyle.data import preprocess, synthetic
@@ -118,6 +118,8 @@ class _IdentityRun:
 
     def __init__(self, workdir):
         self.workdir = workdir
+        if not (workdir / "skeleton.bvh").exists():  # trained on the synthetic skeleton
+            bvh.write(workdir / "skeleton.bvh", bvh.select_frames(_synthetic_motion(), slice(0, 1)))
 
     def require(self, branch):
         pass
@@ -151,16 +153,46 @@ def test_identity_stylizer_reproduces_the_content_through_windows_placement_and_
 
 def test_scaled_skeleton_enters_the_model_frame_at_the_training_size(tmp_path):
     motion = _synthetic_motion()
-    big = dataclasses.replace(motion, offsets=motion.offsets * 2.5, values=motion.values.copy(),
-                              end_sites=[(j, o * 2.5) for j, o in motion.end_sites])
-    big.values[:, :3] *= 2.5  # root position channels
     run = _IdentityRun(tmp_path)
     small_clip = transfer.load_clip_from_motion(motion, "a.bvh")
-    big_clip = transfer.load_clip_from_motion(big, "b.bvh")
-    assert big_clip.size == pytest.approx(2.5 * small_clip.size)
-    a = transfer.model_frame(run, small_clip, 1.0).to_model(small_clip.positions)
-    b = transfer.model_frame(run, big_clip, 1.0).to_model(big_clip.positions)
+    big_clip = transfer.load_clip_from_motion(scaled_segments(motion, 2.5, 2.5), "b.bvh")
+    assert big_clip.body.leg == pytest.approx(2.5 * small_clip.body.leg)
+    body = transfer.training_body(run)
+    a = transfer.model_frame(run, small_clip, body).to_model(small_clip.positions)
+    b = transfer.model_frame(run, big_clip, body).to_model(big_clip.positions)
     np.testing.assert_allclose(a, b, atol=1e-9)
+
+
+def test_the_training_skeletons_own_clip_enters_the_model_frame_unchanged(tmp_path):
+    """On the model's own body the retargeting is the identity: only the floor and the frame rate change."""
+    motion = _synthetic_motion(fps=30.0)
+    run = _IdentityRun(tmp_path)
+    clip = transfer.load_clip_from_motion(motion, "a.bvh")
+    frame = transfer.model_frame(run, clip, transfer.training_body(run))
+    floor = clip.positions[:, list(skeleton.FOOT_JOINTS), 1].min()
+    expected = clip.positions - np.array([0.0, floor, 0.0])
+    height = retarget.skeleton_height(clip.positions)
+    np.testing.assert_allclose(frame.to_model(clip.positions), expected, atol=1e-9 * height)
+    np.testing.assert_allclose(frame.from_model(expected), clip.positions, atol=1e-9 * height)
+
+
+def test_long_legs_and_short_arms_restyle_to_the_unscaled_clips_result(tmp_path):
+    """Proportions never reach the network: a body scaled per segment gives the same model-frame input, and its
+    result is the unscaled clip's carried onto the scaled bones (for the bundled model, test_pretrained)."""
+    motion = _synthetic_motion(fps=30.0)
+    run = _IdentityRun(tmp_path)
+    plain = transfer.load_clip_from_motion(motion, "plain.bvh")
+    scaled = transfer.load_clip_from_motion(scaled_segments(motion, legs=1.3, arms=0.75), "scaled.bvh")
+    body = transfer.training_body(run)
+    height = retarget.skeleton_height(plain.positions)
+    a = transfer.model_frame(run, plain, body).to_model(plain.positions)
+    b = transfer.model_frame(run, scaled, body).to_model(scaled.positions)
+    np.testing.assert_allclose(a, b, atol=1e-9 * height)
+    result, views = transfer.stylize(run, scaled, plain)
+    # the identity stylizer's result is the scaled content itself, bone for bone
+    np.testing.assert_allclose(result, scaled.positions, atol=1e-6 * height)
+    bones = retarget.body_of(result, scaled.body.rest).bones
+    np.testing.assert_allclose(bones, scaled.body.bones, rtol=1e-5)  # float32 inside the run
 
 
 def test_bone_height_ignores_posture():
@@ -235,9 +267,9 @@ def test_strength_moves_the_code_from_the_contents_own_to_the_references(run_dir
     from jaxstyle import inference
     run = inference.load_run(run_dir)
     content, style = transfer.load_clip(clips["neutral"]), transfer.load_clip(clips["angry"])
-    size = transfer.training_size(run)
-    frame = transfer.model_frame(run, content, size)
-    own, ref = transfer.reference_code(run, content, size), transfer.reference_code(run, style, size)
+    body = transfer.training_body(run)
+    frame = transfer.model_frame(run, content, body)
+    own, ref = transfer.reference_code(run, content, body), transfer.reference_code(run, style, body)
     assert not np.allclose(own, ref)
     default, _ = transfer.stylize(run, content, style)
     np.testing.assert_array_equal(transfer.stylize(run, content, style, 1.0)[0], default)
