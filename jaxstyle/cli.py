@@ -1,11 +1,13 @@
-"""The command line for a trained run: ``jaxstyle stylize|generate`` (also ``python -m jaxstyle ...``).
+"""The command line: ``jaxstyle stylize|generate|view`` (also ``python -m jaxstyle ...``).
 
-    jaxstyle stylize --content IN.bvh --style REF.bvh --out OUT.bvh [--ckpt runs/xia] [--render]
+    jaxstyle stylize --content IN.bvh --style REF.bvh --out OUT.bvh [--ckpt runs/xia] [--render] [--view]
     jaxstyle stylize --content IN.bvh --style-label old --out OUT.bvh
     jaxstyle generate --action walk --style REF.bvh --n 4 --out DIR [--seconds S] [--ckpt runs/xia] [--render]
+    jaxstyle view A.bvh [B.bvh X.npy ...] --out view.html [--fps 30]
 
 Without ``--ckpt`` the bundled model is used. Outputs (BVH on a file skeleton, the predicted positions as ``.npy``,
-renders) are staged and moved into place only when everything succeeded; bad input ends in one ``error:`` line.
+renders, the viewer's page) are staged and moved into place only when everything succeeded; bad input ends in one
+``error:`` line. ``view`` writes one self-contained HTML page of the motions (``jaxstyle.viewer``).
 """
 
 from __future__ import annotations
@@ -25,12 +27,12 @@ import numpy as np
 from jaxstyle import bvh, retarget
 from jaxstyle.training.run_files import RunError
 
-DESCRIPTION = "Apply a trained jaxstyle run (or the bundled model) to BVH files."
+DESCRIPTION = "Apply a trained jaxstyle run (or the bundled model) to BVH files, and look at motions."
 
 
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m jaxstyle", description=DESCRIPTION)
-    sub = p.add_subparsers(dest="command", required=True, metavar="{stylize,generate}")
+    sub = p.add_subparsers(dest="command", required=True, metavar="{stylize,generate,view}")
 
     def common(q):
         q.add_argument("--ckpt", default=None,
@@ -39,7 +41,9 @@ def _parser() -> argparse.ArgumentParser:
         q.add_argument("--step", type=int, default=None, help="checkpoint step of --ckpt (default: the latest)")
         q.add_argument("--style-map", default=None,
                        help="JSON joint map {model joint: file joint} for the style reference's skeleton")
-        q.add_argument("--render", action="store_true", help="also write a side-by-side animation")
+        q.add_argument("--render", action="store_true", help="also write a side-by-side animation (GIF)")
+        q.add_argument("--view", action="store_true",
+                       help="also write an interactive page of the motions (HTML, opens in a browser)")
         q.add_argument("--ik-steps", type=int, default=None,
                        help="inverse-kinematics iterations after the closed-form fit "
                             "(default: jaxstyle.transfer.IK_STEPS)")
@@ -67,6 +71,13 @@ def _parser() -> argparse.ArgumentParser:
                    help="length of each motion in seconds, chained from overlapping model windows "
                         "(default: one model window)")
     g.add_argument("--out", required=True, help="output directory")
+
+    v = sub.add_parser("view", help="an interactive page of motions (one HTML file; no network, no server)")
+    v.add_argument("clips", nargs="+", metavar="CLIP",
+                   help="a BVH file (on its own skeleton) or a .npy of model-joint positions [frames, 21, 3]")
+    v.add_argument("--out", required=True, help="the page to write (.html)")
+    v.add_argument("--fps", type=float, default=None,
+                   help="frame rate of the .npy clips, which store none (default: jaxstyle.viewer.NPY_FPS)")
     return p
 
 
@@ -100,6 +111,14 @@ def _in_style(run, style) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
+    if args.command == "view":
+        from jaxstyle import viewer  # no JAX: the page needs only the files
+        try:
+            _view(args)
+        except (bvh.BVHError, retarget.MappingError, viewer.ViewerError, _UsageError) as e:
+            print(f"error: {e}", file=sys.stderr)
+            return 2
+        return 0
     logging.getLogger("absl").setLevel(logging.ERROR)  # orbax's read-only notices
     from jaxstyle import compilation, transfer  # heavy imports after argument checks
     compilation.use_persistent_cache()
@@ -175,6 +194,22 @@ def _ik_steps(args) -> int:
     return transfer.IK_STEPS if args.ik_steps is None else args.ik_steps
 
 
+def _view(args) -> None:
+    from jaxstyle import viewer
+    out = pathlib.Path(args.out)
+    if out.suffix.lower() not in (".html", ".htm"):
+        raise _UsageError(f"--out {out}: give a file name ending in .html")
+    if out.is_dir():
+        raise _UsageError(f"--out {out}: is a directory; give a file name ending in .html")
+    fps = viewer.NPY_FPS if args.fps is None else args.fps
+    if not np.isfinite(fps) or fps <= 0:
+        raise _UsageError(f"--fps {args.fps:g}: give a positive frame rate")
+    clips = [viewer.load(path, fps) for path in args.clips]
+    with _staging(out.parent) as tmp:
+        viewer.write_html(clips, tmp / out.name)
+    print(f"wrote {out} ({len(clips)} clip{'s' * (len(clips) > 1)}; open it in a browser)")
+
+
 def _stylize(args) -> None:
     from jaxstyle import contacts, inference, transfer
     out = pathlib.Path(args.out)
@@ -207,6 +242,8 @@ def _stylize(args) -> None:
             names = render.animate([views[k] for k in shown], tmp / (out.stem + ".gif"), titles=titles,
                                    fps=run.fps)
             written += [out.parent / pathlib.Path(n).name for n in names]
+        if args.view:
+            written.append(_stylize_view(args, tmp / out.name, out))
     mean, worst = _fit(reached, positions, restyled.height)
     print(f"IK on the content's skeleton: the written BVH is off the predicted positions by {100 * mean:.2f} % "
           f"of the skeleton's height on average, {100 * worst:.2f} % at most"
@@ -218,6 +255,19 @@ def _stylize(args) -> None:
           f"written BVH {_figure(skate[2])}")
     for path in written:
         print(f"wrote {path}")
+
+
+def _stylize_view(args, result: pathlib.Path, out: pathlib.Path) -> pathlib.Path:
+    """The page of content, reference (a reference clip) and result, each on its file's skeleton, beside `result`."""
+    from jaxstyle import viewer
+    content_map, style_map = _joint_map(args.content_map), _joint_map(args.style_map)
+    clips = [viewer.bvh_clip(args.content, content_map, f"content ({pathlib.Path(args.content).name})")]
+    if args.style is not None:
+        clips.append(viewer.bvh_clip(args.style, style_map, f"reference ({pathlib.Path(args.style).name})"))
+    label = "" if args.style is not None else f", style {args.style_label}"
+    clips.append(viewer.bvh_clip(result, content_map, f"result ({out.name}{label})"))
+    viewer.write_html(clips, result.with_suffix(".html"))
+    return out.with_suffix(".html")
 
 
 def _figure(value: float) -> str:
@@ -280,6 +330,8 @@ def _generate(args) -> None:
             from jaxstyle import render
             names = render.animate(views, tmp / f"{args.action}.gif", titles=titles, fps=run.fps)
             written += [out / pathlib.Path(n).name for n in names]
+        if args.view:
+            written.append(_generate_view(args, run, tmp, out, len(motions), reference_view is not None))
     mean = float(np.mean([e[0] for e in errors]))
     worst = float(np.max([e[1] for e in errors]))
     on = "reference" if reference_view is not None else "training"
@@ -287,6 +339,17 @@ def _generate(args) -> None:
           f"max {100 * worst:.2f} % of the skeleton's height")
     for path in written:
         print(f"wrote {path}")
+
+
+def _generate_view(args, run, tmp: pathlib.Path, out: pathlib.Path, count: int, referenced: bool) -> pathlib.Path:
+    """The page of the reference clip (where one was given) and the `count` written BVH files, in `tmp`."""
+    from jaxstyle import viewer
+    mapping = _joint_map(args.style_map) if referenced else run.joint_map
+    clips = [viewer.bvh_clip(args.style, mapping, f"reference ({pathlib.Path(args.style).name})")] * referenced
+    clips += [viewer.bvh_clip(tmp / f"{args.action}_{i:02d}.bvh", mapping, f"{args.action}_{i:02d}.bvh")
+              for i in range(count)]
+    viewer.write_html(clips, tmp / f"{args.action}.html")
+    return out / f"{args.action}.html"
 
 
 if __name__ == "__main__":

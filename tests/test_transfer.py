@@ -2,6 +2,7 @@
 
 import dataclasses
 import json
+import pathlib
 import re
 import shutil
 import subprocess
@@ -217,7 +218,7 @@ def test_python_dash_m_entry_point_runs(tmp_path):
 def test_stylize_writes_bvh_npy_and_render_on_the_content_skeleton(run_dir, clips, tmp_path, cli):
     out = tmp_path / "out" / "result.bvh"
     proc = cli("stylize", "--ckpt", run_dir, "--content", clips["neutral"], "--style", clips["angry"],
-                "--out", out, "--render", "--ik-steps", 200)
+                "--out", out, "--render", "--view", "--ik-steps", 200)
     assert proc.returncode == 0, proc.stderr
     content = bvh.read(clips["neutral"])
     result = bvh.read(out)
@@ -227,8 +228,20 @@ def test_stylize_writes_bvh_npy_and_render_on_the_content_skeleton(run_dir, clip
     predicted = np.load(out.with_suffix(".npy"))
     assert predicted.shape == (content.num_frames, skeleton.NUM_JOINTS, 3)
     assert (out.parent / "result.gif").is_file()
+    page = _page_clips(out.parent / "result.html")  # content, reference and result, each on its file's skeleton
+    assert [c["name"] for c in page] == ["content (neutral_walk.bvh)", "reference (angry_run.bvh)",
+                                         "result (result.bvh)"]
+    assert [c["frames"] for c in page] == [content.num_frames, bvh.read(clips["angry"]).num_frames,
+                                           content.num_frames]
     assert "IK on the content's skeleton" in proc.stdout
     assert sorted(p.name for p in out.parent.iterdir() if p.name.startswith(".")) == []  # no staging left
+
+
+def _page_clips(path: pathlib.Path) -> list[dict]:
+    """The clips a viewer page carries."""
+    text = path.read_text()
+    start = text.index('<script id="motions" type="application/json">')
+    return json.loads(text[text.index(">", start) + 1:text.index("</script>", start)])["clips"]
 
 
 def test_strength_moves_the_code_from_the_contents_own_to_the_references(run_dir, clips):
@@ -271,8 +284,10 @@ def test_stylize_strength_on_the_command_line(run_dir, clips, tmp_path, cli):
 
 def test_generate_writes_n_different_motions(run_dir, clips, tmp_path, cli):
     proc = cli("generate", "--ckpt", run_dir, "--action", "run", "--style", clips["angry"], "--n", 3,
-                "--out", tmp_path / "gen", "--ik-steps", 100)
+                "--out", tmp_path / "gen", "--ik-steps", 100, "--view")
     assert proc.returncode == 0, proc.stderr
+    assert [c["name"] for c in _page_clips(tmp_path / "gen" / "run.html")] == [
+        "reference (angry_run.bvh)", "run_00.bvh", "run_01.bvh", "run_02.bvh"]
     motions = [np.load(tmp_path / "gen" / f"run_{i:02d}.npy") for i in range(3)]
     assert all(m.shape == (8, skeleton.NUM_JOINTS, 3) for m in motions)
     assert not np.allclose(motions[0], motions[1])
