@@ -3,7 +3,8 @@
 A motion is shown in body heights: its floor (lowest joint over the clip) at y = 0 and its first root position
 above the origin. A camera looks at a target that follows the root over the ground (a moving average, so the
 body's sway does not shake the picture), from ``AZIMUTH`` around and ``ELEVATION`` above, at the distance where
-the tallest pose of the clip fills ``FILL`` of the panel's height (and its widest, ``FILL`` of the width).
+the tallest pose of the clip fills ``FILL`` of the panel's height (and the body on 9 frames in 10 at most
+``WIDTH_FILL`` of its width, so that a stride or a reach does not shrink a narrow panel's figure).
 Positions are [F, J, 3], y up.
 """
 
@@ -16,7 +17,8 @@ import numpy as np
 AZIMUTH = 35.0          # degrees around the vertical axis, from +z towards +x
 ELEVATION = 12.0        # degrees above the ground
 FOV = 30.0              # vertical field of view, degrees
-FILL = 0.8              # of the panel's height (or width) the tallest (widest) pose takes
+FILL = 0.8              # of the panel's height the tallest pose takes
+WIDTH_FILL = 0.95       # of the panel's width the body takes on 9 frames in 10 (a reaching hand may pass it)
 SMOOTH_SECONDS = 0.5    # the moving average the camera target follows the root by
 GRID = 0.25             # ground grid cell, body heights
 GRID_RADIUS = 1.5       # half the side of the ground grid around the target, body heights
@@ -59,18 +61,19 @@ def follow(positions: np.ndarray, fps: float) -> np.ndarray:
 class Extent:
     """The room a clip's body takes around its camera target, in body heights."""
     top: float          # highest joint over the clip above the floor
-    half_width: float   # farthest joint from the target over the ground, over the clip
+    half_width: float   # farthest joint from the target over the ground, on 9 frames in 10 (90th percentile)
 
 
 def extent(positions: np.ndarray, targets: np.ndarray) -> Extent:
-    away = np.linalg.norm(positions[..., [0, 2]] - targets[:, None, [0, 2]], axis=-1)
-    return Extent(float(positions[..., 1].max()) + 1e-6, float(away.max()) + 1e-6)
+    away = np.linalg.norm(positions[..., [0, 2]] - targets[:, None, [0, 2]], axis=-1).max(axis=1)
+    return Extent(float(positions[..., 1].max()) + 1e-6, float(np.percentile(away, 90)) + 1e-6)
 
 
 def distance(room: Extent, aspect: float) -> float:
-    """The camera distance at which `room` fills ``FILL`` of a panel of width / height `aspect`."""
+    """The camera distance at which `room` fills ``FILL`` of a panel's height (``WIDTH_FILL`` of its width) for
+    a panel of width / height `aspect`."""
     tan = np.tan(np.radians(FOV) / 2)
-    return max(room.top / (2 * FILL * tan), room.half_width / (FILL * tan * aspect))
+    return max(room.top / (2 * FILL * tan), room.half_width / (WIDTH_FILL * tan * aspect))
 
 
 def camera_basis(azimuth: float = AZIMUTH, elevation: float = ELEVATION) -> tuple[np.ndarray, np.ndarray]:

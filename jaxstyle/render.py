@@ -188,7 +188,8 @@ class _Mp4:
     def __init__(self, path: str, size: tuple[int, int], fps: float):
         self.process = subprocess.Popen(
             [shutil.which("ffmpeg"), "-y", "-loglevel", "error", "-f", "rawvideo", "-pix_fmt", "rgb24",
-             "-s", f"{size[0]}x{size[1]}", "-r", f"{fps:g}", "-i", "-", "-pix_fmt", "yuv420p", "-f", "mp4", path],
+             "-s", f"{size[0]}x{size[1]}", "-r", f"{fps:g}", "-i", "-", "-pix_fmt", "yuv420p", "-preset", "veryfast",
+             "-f", "mp4", path],
             stdin=subprocess.PIPE)
 
     def add(self, frame: np.ndarray) -> None:

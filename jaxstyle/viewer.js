@@ -14,8 +14,9 @@
 
   window.addEventListener("error", (e) => { $("error").textContent = "error: " + e.message; });
 
-  function int16s(text) {
-    const bytes = Uint8Array.from(atob(text), (c) => c.charCodeAt(0));
+  function int16s(text) {  // base64 of little-endian int16
+    const chars = atob(text), bytes = new Uint8Array(chars.length);
+    for (let i = 0; i < chars.length; i++) bytes[i] = chars.charCodeAt(i);
     return new Int16Array(bytes.buffer);
   }
 
@@ -154,7 +155,8 @@
       halfWidth += scene.path.half;
     }
     const tan = Math.tan(F.fov * Math.PI / 360);
-    const dist = state.zoom * Math.max(scene.top / (2 * F.fill * tan), halfWidth / (F.fill * tan * box.w / box.h));
+    const dist = state.zoom * Math.max(scene.top / (2 * F.fill * tan),
+                                       halfWidth / (F.width_fill * tan * box.w / box.h));
     const cam = camera([centre[0], scene.top / 2, centre[1]], dist, box);
     ctx.save();
     ctx.beginPath();
@@ -162,8 +164,9 @@
     ctx.clip();
     ctx.fillStyle = rgb(F.background);
     ctx.fillRect(box.x, box.y, box.w, box.h);
-    drawGrid(cam, centre, Math.min(Math.max(F.grid_radius, halfWidth), 0.6 * dist));
-    scene.group.forEach((c, i) => drawPath(cam, c, frames[i]));
+    const radius = Math.min(Math.max(F.grid_radius, halfWidth), 0.6 * dist);
+    drawGrid(cam, centre, radius);
+    scene.group.forEach((c, i) => drawPath(cam, c, frames[i], centre, radius));
     drawBodies(cam, scene.group, frames);
     drawLabels(scene.group, frames, box);
     ctx.restore();
@@ -187,12 +190,13 @@
     ctx.stroke();
   }
 
-  function drawPath(cam, c, f) {  // the root's whole path on the ground; the part already walked darker
-    for (const [from, to, width, alpha] of [[0, c.frames - 1, 1, 0.45], [0, f, 2, 1]]) {
+  function drawPath(cam, c, f, centre, radius) {  // the root's path on the grid's square; the part walked darker
+    const inside = (p) => Math.abs(p[0] - centre[0]) <= radius && Math.abs(p[2] - centre[1]) <= radius;
+    for (const [to, width, alpha] of [[c.frames - 1, 1, 0.45], [f, 2, 1]]) {
       ctx.beginPath();
-      for (let g = from; g < to; g++) {
+      for (let g = 0; g < to; g++) {
         const a = joint(c, g, 0), b = joint(c, g + 1, 0);
-        segment(cam, [a[0], 0, a[2]], [b[0], 0, b[2]]);
+        if (inside(a) && inside(b)) segment(cam, [a[0], 0, a[2]], [b[0], 0, b[2]]);
       }
       ctx.globalAlpha = alpha;
       ctx.strokeStyle = rgb(F.path_colour);
@@ -263,16 +267,18 @@
     const w = canvas.width, h = canvas.height;
     if (state.layout === "overlay") return [{ x: 0, y: 0, w, h }];
     const n = clips.length, cols = Math.min(n, 3), rows = Math.ceil(n / cols);
-    return clips.map((c, i) => ({ x: (i % cols) * w / cols, y: Math.floor(i / cols) * h / rows, w: w / cols, h: h / rows }));
+    return clips.map((c, i) => ({ x: (i % cols) * w / cols, y: Math.floor(i / cols) * h / rows,
+                                  w: w / cols, h: h / rows }));
   }
 
   function draw() {
     const boxes = panels();
-    scenes[state.layout].forEach((scene, i) => drawScene(scene, boxes[i], state.frame));
     ctx.fillStyle = rgb(F.background);
-    for (let i = scenes[state.layout].length; i < boxes.length; i++) ctx.fillRect(boxes[i].x, boxes[i].y, boxes[i].w, boxes[i].h);
+    ctx.fillRect(0, 0, canvas.width, canvas.height);  // a last row's empty cells too
+    scenes[state.layout].forEach((scene, i) => drawScene(scene, boxes[i], state.frame));
     $("frame").value = state.frame;
-    $("clock").textContent = "frame " + state.frame + " / " + (total - 1) + "   " + (state.frame / fps).toFixed(2) + " s";
+    $("clock").textContent = "frame " + state.frame + " / " + (total - 1) + "   " +
+                             (state.frame / fps).toFixed(2) + " s";
     $("play").textContent = state.playing ? "pause" : "play";
     $("layout").textContent = state.layout === "side" ? "overlay" : "side by side";
   }

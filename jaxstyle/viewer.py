@@ -143,7 +143,7 @@ def decode(data: dict) -> np.ndarray:
 
 
 def _framing() -> dict:
-    names = ("AZIMUTH", "ELEVATION", "FOV", "FILL", "GRID", "GRID_RADIUS", "BACKGROUND", "GRID_COLOUR",
+    names = ("AZIMUTH", "ELEVATION", "FOV", "FILL", "WIDTH_FILL", "GRID", "GRID_RADIUS", "BACKGROUND", "GRID_COLOUR",
              "PATH_COLOUR", "CONTACT_COLOUR", "TEXT_COLOUR")
     return {n.lower(): getattr(framing, n) for n in names}
 
