@@ -27,6 +27,7 @@ import numpy as np
 from jaxstyle import bvh, retarget
 from jaxstyle.training.run_files import RunError
 
+LONG_CLIP_SECONDS = 30.0  # --render of a longer motion writes the viewer's page too (as --view), and says so
 DESCRIPTION = "Apply a trained jaxstyle run (or the bundled model) to BVH files, and look at motions."
 
 
@@ -242,7 +243,7 @@ def _stylize(args) -> None:
             names = render.animate([views[k] for k in shown], tmp / (out.stem + ".gif"), titles=titles,
                                    fps=run.fps)
             written += [out.parent / pathlib.Path(n).name for n in names]
-        if args.view:
+        if args.view or _long_render(args, content.motion.num_frames * content.motion.frame_time):
             written.append(_stylize_view(args, tmp / out.name, out))
     mean, worst = _fit(reached, positions, restyled.height)
     print(f"IK on the content's skeleton: the written BVH is off the predicted positions by {100 * mean:.2f} % "
@@ -255,6 +256,15 @@ def _stylize(args) -> None:
           f"written BVH {_figure(skate[2])}")
     for path in written:
         print(f"wrote {path}")
+
+
+def _long_render(args, seconds: float) -> bool:
+    """Whether --render of a motion `seconds` long also writes the viewer's page (saying so) though --view is off."""
+    if not args.render or args.view or seconds <= LONG_CLIP_SECONDS:
+        return False
+    print(f"note: the motion is {seconds:.0f} s long, so its GIF is large and slow to scrub: the interactive "
+          "page (--view) is written too")
+    return True
 
 
 def _stylize_view(args, result: pathlib.Path, out: pathlib.Path) -> pathlib.Path:
@@ -330,7 +340,7 @@ def _generate(args) -> None:
             from jaxstyle import render
             names = render.animate(views, tmp / f"{args.action}.gif", titles=titles, fps=run.fps)
             written += [out / pathlib.Path(n).name for n in names]
-        if args.view:
+        if args.view or _long_render(args, motions.shape[1] / run.fps):
             written.append(_generate_view(args, run, tmp, out, len(motions), reference_view is not None))
     mean = float(np.mean([e[0] for e in errors]))
     worst = float(np.max([e[1] for e in errors]))

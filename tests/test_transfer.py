@@ -295,11 +295,15 @@ def test_generate_writes_n_different_motions(run_dir, clips, tmp_path, cli):
     assert written.names == bvh.read(clips["angry"]).names and written.num_frames == 8
 
 
-def test_generate_seconds_writes_motions_of_that_length(run_dir, clips, tmp_path, cli):
+def test_generate_seconds_writes_motions_of_that_length(run_dir, clips, tmp_path, cli, monkeypatch):
+    from jaxstyle import cli as command_line
+    monkeypatch.setattr(command_line, "LONG_CLIP_SECONDS", 2.0)  # --render of longer motions writes the page too
     proc = cli("generate", "--ckpt", run_dir, "--action", "walk", "--style", clips["angry"], "--n", 2,
-                "--seconds", 2.5, "--out", tmp_path / "long", "--ik-steps", 5)
+                "--seconds", 2.5, "--out", tmp_path / "long", "--ik-steps", 5, "--render")
     assert proc.returncode == 0, proc.stderr
     assert "25 frames at 10 fps (2.50 s) each" in proc.stdout
+    assert "note: the motion is 2 s long" in proc.stdout and (tmp_path / "long" / "walk.html").is_file()
+    assert (tmp_path / "long" / "walk.gif").is_file()
     for i in range(2):
         written = bvh.read(tmp_path / "long" / f"walk_{i:02d}.bvh")
         assert written.num_frames == 25 and written.num_frames * written.frame_time == pytest.approx(2.5)
