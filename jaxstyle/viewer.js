@@ -277,6 +277,7 @@
     ctx.fillRect(0, 0, canvas.width, canvas.height);  // a last row's empty cells too
     scenes[state.layout].forEach((scene, i) => drawScene(scene, boxes[i], state.frame));
     $("frame").value = state.frame;
+    $("status").dataset.frame = String(state.frame);  // the frame on the canvas, for a test or a script
     $("clock").textContent = "frame " + state.frame + " / " + (total - 1) + "   " +
                              (state.frame / fps).toFixed(2) + " s";
     $("play").textContent = state.playing ? "pause" : "play";
@@ -342,9 +343,6 @@
   };
   window.onresize = resize;
   resize();
-  const status = $("status");
-  status.dataset.frame = String(state.frame);
-  status.dataset.drawnMs = performance.now().toFixed(1);
-  status.textContent = "drawn frame " + state.frame;
+  $("status").dataset.drawnMs = performance.now().toFixed(1);  // when the first frame was on the canvas
   requestAnimationFrame(tick);
 })();

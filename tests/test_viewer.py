@@ -211,3 +211,15 @@ def test_the_console_check_sees_a_thrown_error(breakage, chromium, page, tmp_pat
     broken.write_text(text)
     lines = _open(chromium, broken, "frame=20&paused", tmp_path / "broken.png", tmp_path / "profile")
     assert any("Uncaught" in line for line in lines), lines
+
+
+def test_the_page_plays_overlaid_without_a_console_line(chromium, page, tmp_path):
+    done = subprocess.run(
+        [chromium, "--headless", "--no-sandbox", "--disable-gpu", "--enable-logging=stderr", "--v=0",
+         f"--user-data-dir={tmp_path / 'profile'}", f"--window-size={WINDOW[0]},{WINDOW[1]}",
+         "--virtual-time-budget=1500", "--dump-dom", f"{page.as_uri()}#layout=overlay&azimuth=120&zoom=1.5"],
+        capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert [line for line in done.stderr.splitlines() if ":CONSOLE" in line] == []
+    frame = re.search(r'<output id="status"[^>]*data-frame="([0-9]+)"', done.stdout)
+    assert frame and int(frame.group(1)) > 0, done.stdout[-500:]  # it played on from frame 0
