@@ -86,10 +86,15 @@ def camera_basis(azimuth: float = AZIMUTH, elevation: float = ELEVATION) -> tupl
     return back, np.stack([right, np.cross(right, forward), forward])
 
 
-def grid_lines(targets: np.ndarray, dist: float) -> np.ndarray:
+def grid_radius(room: Extent, dist: float) -> float:
+    """Half the side of the ground grid's square: ``GRID_RADIUS``, or the body's room where wider, but never
+    reaching the camera (0.6 of its distance)."""
+    return min(max(GRID_RADIUS, room.half_width), 0.6 * dist)
+
+
+def grid_lines(targets: np.ndarray, radius: float) -> np.ndarray:
     """Ground grid segments [F, L, 2, 3] around each frame's target: lines every ``GRID`` fixed to the ground (so
-    the body is seen to move over it), over a square of half side ``GRID_RADIUS`` (less for a close camera)."""
-    radius = min(GRID_RADIUS, 0.6 * dist)
+    the body is seen to move over it), over a square of half side `radius` (``grid_radius``)."""
     count = int(np.floor(2 * radius / GRID)) + 1
     lines = []
     for along, across in ((0, 2), (2, 0)):

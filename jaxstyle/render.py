@@ -118,7 +118,8 @@ def _panel(motion: np.ndarray, fps: float, title: str, index: int) -> _Panel:
     width, height = PANEL
     p = framing.normalized(motion, retarget.bone_height(motion))
     targets = framing.follow(p, fps)
-    dist = framing.distance(framing.extent(p, targets), width / height)
+    room = framing.extent(p, targets)
+    dist = framing.distance(room, width / height)
 
     def seen(points):
         return framing.project(points, targets, dist, height, width)
@@ -127,7 +128,7 @@ def _panel(motion: np.ndarray, fps: float, title: str, index: int) -> _Panel:
     frames = np.arange(len(p))
     back = np.clip(frames[:, None] - np.arange(int(framing.TRAIL_SECONDS * fps), -1, -1), 0, None)
     ground = p[back, 0] * np.array([1.0, 0.0, 1.0])
-    grid = framing.grid_lines(targets, dist)
+    grid = framing.grid_lines(targets, framing.grid_radius(room, dist))
     return _Panel(title, _FIRST_COLOUR + 3 * (index % len(framing.COLOURS)), joints,
                   np.argsort(-(depth[:, _EDGES[:, 0]] + depth[:, _EDGES[:, 1]]), axis=1),
                   seen(grid.reshape(len(p), -1, 3))[0].reshape(grid.shape[:3] + (2,)), seen(ground)[0],

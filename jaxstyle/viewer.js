@@ -155,7 +155,7 @@
       halfWidth += scene.path.half;
     }
     const tan = Math.tan(F.fov * Math.PI / 360);
-    const dist = state.zoom * Math.max(scene.top / (2 * F.fill * tan),
+    const dist = state.zoom * Math.max(scene.top / (2 * F.fill * tan),  // framing.distance, times the zoom
                                        halfWidth / (F.width_fill * tan * box.w / box.h));
     const cam = camera([centre[0], scene.top / 2, centre[1]], dist, box);
     ctx.save();
@@ -164,7 +164,7 @@
     ctx.clip();
     ctx.fillStyle = rgb(F.background);
     ctx.fillRect(box.x, box.y, box.w, box.h);
-    const radius = Math.min(Math.max(F.grid_radius, halfWidth), 0.6 * dist);
+    const radius = Math.min(Math.max(F.grid_radius, halfWidth), 0.6 * dist);  // framing.grid_radius
     drawGrid(cam, centre, radius);
     scene.group.forEach((c, i) => drawPath(cam, c, frames[i], centre, radius));
     drawBodies(cam, scene.group, frames);
