@@ -54,10 +54,17 @@ def side(name: str) -> int:
     return 0
 
 
+def _body_size(size: float, source) -> float:
+    """`size` (units per body height), or ViewerError naming `source` where the joints do not spread."""
+    if not (np.isfinite(size) and size > 0):
+        raise ViewerError(f"{source}: the body has no size (its joints do not spread out), nothing to show")
+    return float(size)
+
+
 def model_clip(name: str, positions: np.ndarray, fps: float, size: float | None = None) -> ViewClip:
     """A clip of model-joint positions [F, 21, 3] (the CLI's .npy, a stylize view), with its foot contacts."""
     positions = np.asarray(positions, np.float64)
-    size = retarget.bone_height(positions) if size is None else size
+    size = _body_size(retarget.bone_height(positions) if size is None else size, name)
     flags = np.zeros(positions.shape[:2], bool)
     flags[:, list(skeleton.FOOT_JOINTS)] = contacts.detect(positions, fps, retarget.skeleton_height(positions))
     return ViewClip(name, positions, skeleton.MODEL_PARENTS, float(fps), float(size), flags,
@@ -76,16 +83,16 @@ def bvh_clip(path: str | os.PathLike, joint_map: dict[str, str] | None = None,
     try:
         joints, points = retarget.model_points(motion, joint_map, source=str(path))
     except retarget.MappingError:
-        top = np.ptp(positions[..., 1], axis=1)
-        return ViewClip(name or pathlib.Path(path).name, positions, tuple(motion.parents), fps,
-                        float(np.median(top)) + 1e-9, None, sides, int(np.argmax(positions[0, :, 1])))
+        size = _body_size(float(np.median(np.ptp(positions[..., 1], axis=1))), path)
+        return ViewClip(name or pathlib.Path(path).name, positions, tuple(motion.parents), fps, size, None, sides,
+                        int(np.argmax(positions[0, :, 1])))
     model = retarget.place_points(*bvh.world_transforms(motion), joints, points)
     flags = np.zeros(positions.shape[:2], bool)
     found = contacts.detect(model, fps, retarget.skeleton_height(model))
     for k, joint in enumerate(skeleton.FOOT_JOINTS):
         flags[:, joints[joint]] |= found[:, k]
     return ViewClip(name or pathlib.Path(path).name, positions, tuple(motion.parents), fps,
-                    retarget.bone_height(model), flags, sides, joints[skeleton.HEAD])
+                    _body_size(retarget.bone_height(model), path), flags, sides, joints[skeleton.HEAD])
 
 
 def load(path: str | os.PathLike, npy_fps: float = NPY_FPS) -> ViewClip:
@@ -107,7 +114,7 @@ def load(path: str | os.PathLike, npy_fps: float = NPY_FPS) -> ViewClip:
                           f"positions [frames, {skeleton.NUM_JOINTS}, 3]")
     if positions.dtype.kind not in "fiu" or not np.isfinite(positions).all():
         raise ViewerError(f"{path}: the positions are not all finite real numbers ({positions.dtype})")
-    return model_clip(path.name, positions, npy_fps)
+    return model_clip(path.name, positions, npy_fps, _body_size(retarget.bone_height(positions), path))
 
 
 def _int16(values: np.ndarray, quantum: float) -> str:

@@ -103,6 +103,7 @@ def test_names_cannot_break_out_of_the_page():
     ("shape", "shape (5, 20, 3)"),
     ("nan", "not all finite"),
     ("junk", "not a readable .npy"),
+    ("still", "the body has no size"),
     ("out", "ending in .html"),
 ])
 def test_view_bad_input_is_one_message_and_no_page(case, needle, tmp_path, capsys):
@@ -118,6 +119,8 @@ def test_view_bad_input_is_one_message_and_no_page(case, needle, tmp_path, capsy
         np.save(clip, np.full((5, 21, 3), np.nan))
     elif case == "junk":
         clip.write_text("not numpy")
+    elif case == "still":
+        np.save(clip, np.ones((5, 21, 3)))
     elif case == "out":
         np.save(clip, np.zeros((5, 21, 3)))
         out = tmp_path / "o" / "v.png"
