@@ -1,8 +1,10 @@
-"""The command line: ``jaxstyle stylize|generate|view`` (also ``python -m jaxstyle ...``).
+"""The command line: ``jaxstyle stylize|generate|adapt|view`` (also ``python -m jaxstyle ...``).
 
     jaxstyle stylize --content IN.bvh --style REF.bvh --out OUT.bvh [--ckpt runs/xia] [--render] [--view]
     jaxstyle stylize --content IN.bvh --style-label old --out OUT.bvh
     jaxstyle generate --action walk --style REF.bvh --n 4 --out DIR [--seconds S] [--ckpt runs/xia] [--render]
+    jaxstyle adapt --style CLIPS_OR_DIR --name zombie --out zombie.npz [--ckpt runs/xia]
+    jaxstyle stylize --content IN.bvh --style-file zombie.npz --out OUT.bvh
     jaxstyle view A.bvh [B.bvh X.npy ...] --out view.html [--fps 30]
 
 Without ``--ckpt`` the bundled model is used. Outputs (BVH on a file skeleton, the predicted positions as ``.npy``,
@@ -34,7 +36,7 @@ DESCRIPTION = "Apply a trained jaxstyle run (or the bundled model) to BVH files,
 
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m jaxstyle", description=DESCRIPTION)
-    sub = p.add_subparsers(dest="command", required=True, metavar="{stylize,generate,view}")
+    sub = p.add_subparsers(dest="command", required=True, metavar="{stylize,generate,adapt,view}")
 
     def common(q):
         q.add_argument("--ckpt", default=None,
@@ -74,6 +76,15 @@ def _parser() -> argparse.ArgumentParser:
                         "(default: one model window)")
     g.add_argument("--out", required=True, help="output directory")
 
+    a = sub.add_parser("adapt", help="fit the code of a new style to a few clips of it, for --style-file")
+    a.add_argument("--style", required=True, nargs="+", metavar="FILE_OR_DIR",
+                   help="BVH clips of the new style (any actions), or folders of them")
+    a.add_argument("--name", required=True, help="the new style's name")
+    a.add_argument("--out", required=True, help="the style file to write (.npz, a few kilobytes)")
+    a.add_argument("--ckpt", default=None, help="run directory or exported model (default: the bundled model)")
+    a.add_argument("--step", type=int, default=None, help="checkpoint step of --ckpt (default: the latest)")
+    a.add_argument("--style-map", default=None, help="JSON joint map for the clips' skeleton")
+
     v = sub.add_parser("view", help="an interactive page of motions (one HTML file; no network, no server)")
     v.add_argument("clips", nargs="+", metavar="CLIP",
                    help="a BVH file (on its own skeleton) or a .npy of model-joint positions [frames, 21, 3]")
@@ -92,21 +103,28 @@ def _style_source(q, required: bool) -> None:
     group.add_argument("--style-label", default=None, metavar="NAME",
                        help="a style of the run by name (old, proud, ...; see its dataset.json) instead of a "
                             "reference; needs a run with a learned code per style, such as the bundled model")
+    group.add_argument("--style-file", default=None, metavar="STYLE_FILE",
+                       help="a style fitted to this model by jaxstyle adapt")
 
 
 def _style(args):
-    """The style that --style or --style-label asked for: a loaded Clip, a label, or None."""
-    from jaxstyle import transfer
+    """The style that --style, --style-label or --style-file asked for: a Clip, a label, a StyleCode, or None."""
+    from jaxstyle import inference, transfer
     if args.style is not None:
         return transfer.load_clip(args.style, _joint_map(args.style_map))
+    if args.style_file is not None:
+        return inference.StyleCode.load(args.style_file)
     return args.style_label
 
 
 def _in_style(run, style) -> str:
-    """'in the style of REF.bvh', or for a named style (checked against the run) 'in the style NAME (...)'."""
-    from jaxstyle import transfer
-    if not isinstance(style, str):
+    """'in the style of REF.bvh', or for a named or fitted style (checked against the run) 'in the style NAME'."""
+    from jaxstyle import inference, transfer
+    if isinstance(style, transfer.Clip):
         return f"in the style of {style.path}"
+    if isinstance(style, inference.StyleCode):
+        style.check(run)
+        return f"in the style {style.name!r} (fitted to {len(style.clips)} clip(s) by jaxstyle adapt)"
     transfer.style_code(run, style, None)  # an unknown name, or a run without a code per style: one clear error
     return f"in the style {style!r} (the run's learned code)"
 
@@ -125,10 +143,7 @@ def main(argv: list[str] | None = None) -> int:
     from jaxstyle import compilation, transfer  # heavy imports after argument checks
     compilation.use_persistent_cache()
     try:
-        if args.command == "stylize":
-            _stylize(args)
-        else:
-            _generate(args)
+        {"stylize": _stylize, "generate": _generate, "adapt": _adapt}[args.command](args)
     except (bvh.BVHError, retarget.MappingError, RunError, transfer.TransferError, _UsageError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
@@ -254,7 +269,8 @@ def _stylize(args) -> None:
         if args.render:
             from jaxstyle import render
             shown = [k for k in ("content", "reference", "result") if k in views]
-            titles = [f"result ({style})" if k == "result" and isinstance(style, str) else k for k in shown]
+            titles = [k if k != "result" or isinstance(style, transfer.Clip) else
+                      f"result ({getattr(style, 'name', style)})" for k in shown]
             names = render.animate([views[k] for k in shown], tmp / (out.stem + ".gif"), titles=titles,
                                    fps=run.fps)
             written += [out.parent / pathlib.Path(n).name for n in names]
@@ -292,10 +308,28 @@ def _stylize_view(args, result: pathlib.Path, out: pathlib.Path) -> pathlib.Path
     clips = [viewer.bvh_clip(args.content, content_map, f"content ({pathlib.Path(args.content).name})")]
     if args.style is not None:
         clips.append(viewer.bvh_clip(args.style, style_map, f"reference ({pathlib.Path(args.style).name})"))
-    label = "" if args.style is not None else f", style {args.style_label}"
+    label = "" if args.style is not None else f", style {args.style_label or pathlib.Path(args.style_file).name}"
     clips.append(viewer.bvh_clip(result, content_map, f"result ({out.name}{label})"))
     viewer.write_html(clips, result.with_suffix(".html"))
     return out.with_suffix(".html")
+
+
+def _adapt(args) -> None:
+    from jaxstyle import transfer
+    paths = []
+    for given in map(pathlib.Path, args.style):
+        found = sorted(given.glob("*.bvh")) if given.is_dir() else [given]
+        if not found:
+            raise _UsageError(f"--style {given}: a folder with no .bvh files")
+        paths += found
+    clips = [transfer.load_clip(path, _joint_map(args.style_map)) for path in paths]
+    run = _load_run(args, ("stylizer",))
+    print(f"{_describe(run)}: fitting the style {args.name!r} to {len(clips)} clip(s)")
+    code = transfer.adapt(run, clips, args.name)
+    code.save(args.out)
+    print(f"reconstruction error of the clips' windows: {code.fit[0]:.4f} with the code read from them, "
+          f"{code.fit[1]:.4f} fitted")
+    print(f"wrote {args.out} ({os.path.getsize(args.out) / 1024:.1f} KB; use it as --style-file with this model)")
 
 
 def _figure(value: float) -> str:

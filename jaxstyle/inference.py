@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import hashlib
 import json
 import pathlib
 from typing import Any, Callable, Sequence
@@ -20,7 +21,7 @@ import ml_collections
 import numpy as np
 from flax import nnx
 
-from jaxstyle import batching
+from jaxstyle import atomic, batching
 from jaxstyle.config import upgrade
 from jaxstyle.models import style_code
 from jaxstyle.models.stylizer import LEGACY_PATHS
@@ -107,11 +108,65 @@ class Model:
         """Whether the stylizer takes a style label instead of a reference (model.style_source "label")."""
         return self.config.model.style_source == "label"
 
+    @functools.cached_property
+    def stylizer_fingerprint(self) -> str:
+        """A hash of the stylizer's parameters and standardisation: what a fitted style code belongs to."""
+        self.require("stylizer")
+        digest = hashlib.sha256()
+        for leaf in jax.tree.leaves(self.params["stylizer"]) + [self.mean, self.std]:
+            digest.update(np.ascontiguousarray(np.asarray(leaf, np.float32)).tobytes())
+        return digest.hexdigest()[:16]
+
     @property
     def codes_per_style(self) -> bool:
         """Whether the stylizer holds a learned code per style label (the prototype code of the bundled model,
         and the label-conditioned bound): such a model restyles to a style named alone, without a reference."""
         return style_code.per_style(self.config.model)
+
+
+STYLE_FILE_VERSION = 1
+
+
+@dataclasses.dataclass(frozen=True)
+class StyleCode:
+    """A style code fitted to one model (``transfer.adapt``), as a style file holds it."""
+
+    name: str
+    code: np.ndarray          # [J, D] the code the injector takes
+    model: str                # ``Model.stylizer_fingerprint`` of the model it was fitted to
+    clips: tuple[str, ...]    # the clips it was fitted on
+    fit: tuple[float, float] = (float("nan"), float("nan"))  # reconstruction error at the start and the end of the fit
+    source: str = "the style code"  # where it was read from, for messages
+
+    def save(self, path: str | pathlib.Path) -> None:
+        """Writes the style file (.npz, a few kilobytes), next to the destination and then moved into place."""
+        with atomic.replacing(path) as tmp, open(tmp, "wb") as f:
+            np.savez(f, version=STYLE_FILE_VERSION, name=self.name, code=self.code.astype(np.float32),
+                     model=self.model, clips=json.dumps(list(self.clips)), fit=np.asarray(self.fit))
+
+    @staticmethod
+    def load(path: str | pathlib.Path) -> "StyleCode":
+        """A style file written by ``save``; RunError naming the file when it is not one."""
+        try:
+            with np.load(path, allow_pickle=False) as f:
+                if int(f["version"]) != STYLE_FILE_VERSION:
+                    raise RunError(f"{path}: style file version {int(f['version'])}; this jaxstyle reads version "
+                                   f"{STYLE_FILE_VERSION}")
+                return StyleCode(name=str(f["name"]), code=np.asarray(f["code"]), model=str(f["model"]),
+                                 clips=tuple(json.loads(str(f["clips"]))), fit=tuple(map(float, f["fit"])),
+                                 source=str(path))
+        except FileNotFoundError:
+            raise RunError(f"{path}: no such style file") from None
+        except (OSError, ValueError, KeyError) as e:
+            raise RunError(f"{path}: not a jaxstyle style file (write one with jaxstyle adapt): {e}") from None
+
+    def check(self, model: Model) -> np.ndarray:
+        """The code, when it was fitted to `model`; RunError otherwise."""
+        if self.model != model.stylizer_fingerprint:
+            raise RunError(f"{self.source}: the style {self.name!r} was fitted to another model (stylizer {self.model}); "
+                           f"this one is {model.stylizer_fingerprint} ({model.workdir}); fit it again with "
+                           "jaxstyle adapt --ckpt for this model")
+        return self.code
 
 
 class Run(Model):

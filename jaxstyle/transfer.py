@@ -23,11 +23,13 @@ import os
 import warnings
 
 import jax
+import jax.numpy as jnp
 import numpy as np
+import optax
 
 from jaxstyle import batching, bvh, contacts, kinematics, quat, retarget, skeleton
 from jaxstyle.data import preprocess
-from jaxstyle.inference import Run, check_strength, strengthened
+from jaxstyle.inference import Run, StyleCode, check_strength, strengthened
 
 # Clips shorter than this many frames at the run's frame rate are refused.
 MIN_FRAMES = 8
@@ -204,9 +206,11 @@ def reference_code(run: Run, clip: Clip, body: retarget.Body) -> np.ndarray:
     return codes.mean(axis=0)
 
 
-def style_code(run: Run, style: Clip | str, body: retarget.Body | None) -> np.ndarray:
-    """The style code [21, D] of a reference clip (`body`: the training skeleton's, ``training_body``), or the
-    learned code of a style named by its label (runs with ``Run.codes_per_style``)."""
+def style_code(run: Run, style: Clip | str | StyleCode, body: retarget.Body | None) -> np.ndarray:
+    """The style code [21, D] of a reference clip (`body`: the training skeleton's, ``training_body``), of a style
+    fitted by ``adapt``, or the learned code of a style named by its label (runs with ``Run.codes_per_style``)."""
+    if isinstance(style, StyleCode):
+        return style.check(run)
     if not isinstance(style, str):
         return reference_code(run, style, training_body(run) if body is None else body)
     if style not in run.styles:
@@ -240,6 +244,67 @@ def check_domain(run: Run, positions: np.ndarray, path: str) -> None:
             stacklevel=3)
 
 
+# Adam steps and learning rate of the fit of a new style's code (``adapt``), and the most windows it fits on
+# (evenly spaced over the clips' windows: a style is the same throughout, a long clip need not be seen whole).
+ADAPT_STEPS = 150
+ADAPT_LEARNING_RATE = 0.02
+ADAPT_WINDOWS = 64
+
+
+def adapt(run: Run, clips: list[Clip], name: str) -> StyleCode:
+    """The style code of a style the run never saw, fitted to a few clips of it (any actions, any mapped skeleton).
+
+    The fit is the training's reconstruction with the network held fixed: the code with which the stylizer rebuilds
+    the clips' own windows from their content features, started from the code the run reads from them (the mean of
+    their windows' codes: for a prototype code, a blend of the styles it knows). ``stylize`` and ``generate`` take
+    the result in place of a reference; it belongs to this run's stylizer alone (``StyleCode.check``).
+    """
+    run.require("stylizer")
+    if run.label_conditioned:
+        raise TransferError("a label-conditioned stylizer (model.style_source='label') has a code per trained "
+                            "label only; adapt needs a stylizer that reads its code from motion")
+    if not clips:
+        raise TransferError("adapt needs at least one clip of the new style")
+    body = training_body(run)
+    parts = [placed_windows(model_frame(run, clip, body).to_model(clip.positions), run.window,
+                            max(1, run.window // 2)) for clip in clips]
+    x = run.normalize(np.concatenate([p[0] for p in parts]))
+    m = preprocess.length_mask(np.concatenate([p[1] for p in parts]), run.window)
+    if len(x) > ADAPT_WINDOWS:
+        keep = np.linspace(0, len(x) - 1, ADAPT_WINDOWS).round().astype(int)
+        x, m = x[keep], m[keep]
+    start = batching.over_batches(run.style_code, x, m, size=WINDOWS_PER_CALL).mean(axis=0)
+    cf = batching.over_batches(run.content_features, x, m, size=WINDOWS_PER_CALL)
+    rows = batching.bucket_size(len(x))  # one compiled fit per bucket of window counts
+    pad = rows - len(x)
+    cf, x = (np.concatenate([a, np.zeros((pad,) + a.shape[1:], a.dtype)]) for a in (cf, x))
+    m = np.concatenate([m, np.zeros((pad, m.shape[1]), bool)])
+    fit = batching.bound(run.graphdefs["stylizer"], _fit_code, run.params["stylizer"])
+    code, losses = fit(cf, x, m, np.asarray(start, np.float32))
+    return StyleCode(name=name, code=np.asarray(code), model=run.stylizer_fingerprint,
+                     clips=tuple(clip.path for clip in clips), fit=(float(losses[0]), float(losses[-1])))
+
+
+def _fit_code(model, cf, target, mask, start):
+    """ADAPT_STEPS of Adam on the code [J, D] that rebuilds `target` [B, T, J, 3] from `cf`; (code, losses)."""
+    optimizer = optax.adam(ADAPT_LEARNING_RATE)
+    weight = mask.astype(jnp.float32)
+
+    def loss(code):
+        out = model.inject(cf, jnp.broadcast_to(code, (cf.shape[0],) + code.shape), mask)
+        error = jnp.sum((out - target) ** 2, axis=(-1, -2))
+        return jnp.sum(error * weight) / jnp.maximum(jnp.sum(weight), 1.0)
+
+    def step(carry, _):
+        code, state = carry
+        value, grad = jax.value_and_grad(loss)(code)
+        updates, state = optimizer.update(grad, state)
+        return (optax.apply_updates(code, updates), state), value
+
+    (code, _), losses = jax.lax.scan(step, (start, optimizer.init(start)), None, length=ADAPT_STEPS)
+    return code, losses
+
+
 def stylize_positions(run: Run, positions: np.ndarray, code: np.ndarray) -> np.ndarray:
     """A model-frame clip [F, 21, 3] of any length in the style of `code` [21, D]."""
     frames = positions.shape[0]
@@ -252,12 +317,12 @@ def stylize_positions(run: Run, positions: np.ndarray, code: np.ndarray) -> np.n
     return blend(out, lengths, starts, frames)
 
 
-def stylize(run: Run, content: Clip, style: Clip | str,
+def stylize(run: Run, content: Clip, style: Clip | str | StyleCode,
             strength: float = 1.0) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """The content clip in the reference's style: model-joint positions [F, 21, 3] on the content's frames.
 
-    `style` is a reference clip, or a style label of the run (``run.styles``) for a run with a learned code per
-    style (``Run.codes_per_style``, such as the bundled model). `strength` moves the style code from the content's
+    `style` is a reference clip, a style fitted by ``adapt``, or a style label of the run (``run.styles``) for a
+    run with a learned code per style (``Run.codes_per_style``, such as the bundled model). `strength` moves the style code from the content's
     own (0) to the reference's (1, the paper's transfer) and past it (above 1: the difference between the two styles
     exaggerated). Also returns the model-frame views (content, result and, for a reference clip, the reference; at
     the run's frame rate, in the content's units) for rendering.
@@ -281,7 +346,7 @@ def stylize(run: Run, content: Clip, style: Clip | str,
     model_result = stylize_positions(run, model_content, code)
     result = frame.from_model(model_result)
     views = {"content": model_content / frame.scale, "result": model_result / frame.scale}
-    if not isinstance(style, str):
+    if isinstance(style, Clip):
         model_reference = model_frame(run, style, body).to_model(style.positions)
         check_domain(run, model_reference, style.path)
         views["reference"] = model_reference / frame.scale

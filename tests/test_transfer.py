@@ -469,3 +469,39 @@ def test_stylize_real_clip_with_a_100style_reference(run_dir, tmp_path, cli):
                 "--ik-steps", 100)
     assert proc.returncode == 0, proc.stderr
     assert bvh.read(out).num_frames == bvh.read(content).num_frames
+
+
+def test_adapt_fits_a_style_file_that_stylize_takes_and_another_model_refuses(run_dir, two_step_run, clips,
+                                                                              tmp_path, cli):
+    from jaxstyle import inference
+    style_file = tmp_path / "angry.npz"
+    proc = cli("adapt", "--ckpt", run_dir, "--style", clips["angry"], "--name", "angry-fit", "--out", style_file)
+    assert proc.returncode == 0, proc.stderr
+    code = inference.StyleCode.load(style_file)
+    assert code.name == "angry-fit" and code.clips == (str(clips["angry"]),)
+    assert code.fit[1] < code.fit[0]  # the fit rebuilds the clip's windows better than the code read from it
+    assert style_file.stat().st_size < 64 * 1024
+    run = inference.load_run(run_dir)
+    np.testing.assert_array_equal(code.check(run), code.code)
+    content = transfer.load_clip(clips["neutral"])
+    fitted, _ = transfer.stylize(run, content, code)
+    body = transfer.training_body(run)
+    frame = transfer.model_frame(run, content, body)
+    expected = frame.from_model(transfer.stylize_positions(run, frame.to_model(content.positions), code.code))
+    np.testing.assert_allclose(fitted, expected, rtol=1e-6, atol=1e-6)
+    out = tmp_path / "fitted.bvh"
+    proc = cli("stylize", "--ckpt", run_dir, "--content", clips["neutral"], "--style-file", style_file,
+               "--out", out, "--ik-steps", 0)
+    assert proc.returncode == 0, proc.stderr
+    assert "in the style 'angry-fit'" in proc.stdout
+    np.testing.assert_allclose(np.load(out.with_suffix(".npy")), fitted, rtol=1e-5, atol=1e-5)
+    # another model (the run at another step) refuses the file, naming it; so does a file that is not one
+    proc = cli("stylize", "--ckpt", two_step_run, "--content", clips["neutral"], "--style-file", style_file,
+               "--out", tmp_path / "other.bvh")
+    assert proc.returncode == 2 and f"{style_file}: the style 'angry-fit' was fitted to another model" in proc.stderr
+    junk = tmp_path / "junk.npz"
+    junk.write_text("not a style")
+    proc = cli("stylize", "--ckpt", run_dir, "--content", clips["neutral"], "--style-file", junk,
+               "--out", tmp_path / "junk.bvh")
+    assert proc.returncode == 2 and f"{junk}: not a jaxstyle style file" in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1
