@@ -97,3 +97,66 @@ def test_ik_frame_buckets_share_one_compile():
         assert result.errors.max() / height < 2e-3  # warm-started at the answer, it stays: padding pulls nothing
         compiled.append(kinematics._solve_ik._cache_size())
     assert compiled[1] == compiled[0]  # another length and step count, no new compile
+
+
+# -- the foot-skate ratio of the GMD evaluation code ----------------------------------------------
+
+
+def _sliding_toe(frames, fps, height, lift, speed, moving, toe=0):
+    """[frames, 21, 3]: every joint still at 10 body heights except one toe at `lift` above the floor, which
+    slides along x at `speed` (body heights per second) over the steps `moving` and stands still otherwise."""
+    positions = np.zeros((frames, 21, 3))
+    positions[:, :, 1] = 10.0 * height
+    joint = contacts.TOE_JOINTS[toe]
+    steps = np.zeros(frames - 1)
+    steps[list(moving)] = speed * height / fps
+    positions[:, joint, 0] = np.concatenate([[0.0], np.cumsum(steps)])
+    positions[:, joint, 1] = lift * height
+    return positions
+
+
+def test_skating_ratio_in_gmd_units_counts_the_steps_whose_window_is_fast():
+    # GMD's own units: metres at 20 fps, a body 1.5 m high. The toe slides at 0.6 m/s, 0.04 m above the floor,
+    # over steps 10-19 of 39. A step skates where its own speed (0.6) and the mean over the 5 steps around it
+    # exceed 0.5 m/s: 5 moving steps in the window (0.6) do, 4 (0.48) do not, so steps 12-17 skate: 6 of 39.
+    assert contacts.ratio_window(20.0) == 5
+    h = contacts.RATIO_BODY_HEIGHT
+    positions = _sliding_toe(40, 20.0, h, 0.04 / h, 0.6 / h, range(10, 20))
+    assert contacts.skating_ratio(positions, 20.0, h) == pytest.approx(6 / 39)
+    # at 0.06 m the foot is off the floor, at 0.45 m/s it is slow enough: no skate
+    assert contacts.skating_ratio(_sliding_toe(40, 20.0, h, 0.06 / h, 0.6 / h, range(10, 20)), 20.0, h) == 0.0
+    assert contacts.skating_ratio(_sliding_toe(40, 20.0, h, 0.04 / h, 0.45 / h, range(10, 20)), 20.0, h) == 0.0
+
+
+def test_skating_ratio_in_body_heights_at_another_frame_rate_and_scale():
+    # 30 fps, a body 2 units high: the window is 7 steps (0.233 s), the thresholds 0.0333 heights and 0.333
+    # heights per second. At 0.5 heights/s over steps 10-19, a step skates with 5 or more moving steps of its 7
+    # (5/7 * 0.5 = 0.357 > 0.333; 4/7 * 0.5 = 0.286 is not): steps 11-18, 8 of 39.
+    assert contacts.ratio_window(30.0) == 7 and contacts.ratio_window(60.0) == 15
+    positions = _sliding_toe(40, 30.0, 2.0, 0.02, 0.5, range(10, 20))
+    assert contacts.skating_ratio(positions, 30.0, 2.0) == pytest.approx(8 / 39)
+    # the same motion in other units (x 50) and above another floor gives the same ratio
+    lifted = positions * 50.0
+    lifted[..., 1] += 7.0
+    assert contacts.skating_ratio(lifted, 30.0, 100.0, floor=7.0) == pytest.approx(8 / 39)
+    # the other toe sliding at the same time counts once; on other steps, it adds its own
+    both = positions.copy()
+    right = _sliding_toe(40, 30.0, 2.0, 0.02, 0.5, range(10, 20), toe=1)
+    both[:, contacts.TOE_JOINTS[1]] = right[:, contacts.TOE_JOINTS[1]]
+    assert contacts.skating_ratio(both, 30.0, 2.0) == pytest.approx(8 / 39)
+    later = _sliding_toe(40, 30.0, 2.0, 0.02, 0.5, range(25, 35), toe=1)
+    both[:, contacts.TOE_JOINTS[1]] = later[:, contacts.TOE_JOINTS[1]]
+    assert contacts.skating_ratio(both, 30.0, 2.0) == pytest.approx(16 / 39)
+    # a batch with lengths: only a motion's own steps count (the first 20 frames hold steps 10-18)
+    batch = contacts.skating_ratio(np.stack([positions, positions]), 30.0, 2.0, lengths=[40, 20])
+    # steps 10-18 of 19: 5+ moving steps in the window for 11-17 (step 18's window 15-21 holds 15-18: 4)
+    np.testing.assert_allclose(batch, [8 / 39, 7 / 19])
+    assert np.isnan(contacts.skating_ratio(positions[:1], 30.0, 2.0))
+
+
+def test_skating_ratio_window_mean_is_scipys_uniform_filter_with_zeros_beyond_the_ends():
+    from scipy.ndimage import uniform_filter1d
+    values = np.random.default_rng(0).uniform(0, 2, (3, 17))
+    for size in (1, 5, 7, 15):
+        np.testing.assert_allclose(contacts.centred_mean(values, size),
+                                   uniform_filter1d(values, size=size, axis=-1, mode="constant"), atol=1e-12)
