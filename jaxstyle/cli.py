@@ -216,6 +216,12 @@ def _stylize(args) -> None:
     print(f"foot skate (mean horizontal speed of a foot joint while the content's foot is planted, % of the "
           f"height per second): content {_figure(skate[0])}, prediction {_figure(skate[1])}, "
           f"written BVH {_figure(skate[2])}")
+    floor = float(content.positions[:, contacts.FOOT, 1].min())  # the content's ground, as the datasets place it
+    ratio = [contacts.skating_ratio(p, content.fps, restyled.height, floor=floor)
+             for p in (content.positions, positions, reached)]
+    print(f"foot-skate ratio (GMD's, as SMooDi and StyleMotif report it: the share of steps on which a toe below "
+          f"{100 * contacts.RATIO_HEIGHT:.2f} % of the height moves faster than {100 * contacts.RATIO_SPEED:.1f} % of "
+          f"the height per second): content {ratio[0]:.3f}, prediction {ratio[1]:.3f}, written BVH {ratio[2]:.3f}")
     for path in written:
         print(f"wrote {path}")
 

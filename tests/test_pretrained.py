@@ -2,12 +2,13 @@
 
 import hashlib
 import json
+import re
 
 import numpy as np
 import pytest
 
 from conftest import data_dir
-from jaxstyle import bvh, inference, retarget, skeleton, transfer
+from jaxstyle import bvh, contacts, inference, retarget, skeleton, transfer
 from jaxstyle.cli import main
 
 
@@ -28,12 +29,17 @@ def test_stylize_without_ckpt_writes_a_bvh_that_an_independent_reader_opens(tmp_
                  "--out", str(out)]) == 0
     printed = capsys.readouterr().out
     assert "jaxstyle/pretrained" in printed and "foot skate" in printed
+    ratios = re.search(r"foot-skate ratio .*: content ([\d.]+), prediction ([\d.]+), written BVH ([\d.]+)", printed)
+    assert ratios, printed
+    clip = transfer.load_clip(content)
+    height = retarget.skeleton_height(clip.positions)
+    floor = clip.positions[:, list(skeleton.FOOT_JOINTS), 1].min()
+    assert float(ratios[1]) == pytest.approx(contacts.skating_ratio(clip.positions, clip.fps, height, floor=floor),
+                                             abs=5e-4)
     source, written = bvh.read(content), bvh.read(out)
     assert written.names == source.names and written.num_frames == source.num_frames
     predicted = np.load(out.with_suffix(".npy"))
     assert predicted.shape == (source.num_frames, skeleton.NUM_JOINTS, 3) and np.isfinite(predicted).all()
-    clip = transfer.load_clip(content)
-    height = retarget.skeleton_height(clip.positions)
     # the restyled punch stays where the content was (the model keeps the content's path)
     root_path = np.linalg.norm(predicted[:, 0] - clip.positions[:, 0], axis=-1)
     assert root_path.mean() < 0.2 * height
