@@ -17,7 +17,7 @@ import scipy.stats
 from conftest import REPO, copy_run
 from jaxstyle.evaluation import config as eval_config_lib
 from jaxstyle.evaluation import evaluators, metrics, protocol, report, runner, statistics, stgcn
-from jaxstyle import inference, skeleton
+from jaxstyle import contacts, inference, skeleton
 from jaxstyle.data import cache as cache_lib
 from jaxstyle.training.run_files import RunError
 
@@ -85,6 +85,39 @@ def test_fid_needs_two_samples():
         metrics.fid(np.zeros((1, 3)), np.zeros((5, 3)))
 
 
+def test_kid_of_a_hand_computed_case():
+    # d = 1, k(x, y) = (x y + 1)^3. Within a = {0, 1}: k(0, 1) = 1; within b = {1, 2}: k(1, 2) = 27;
+    # across: k(0, 1) = 1, k(0, 2) = 1, k(1, 1) = 8, k(1, 2) = 27, mean 37 / 4. KID = 1 + 27 - 2 * 9.25 = 9.5.
+    assert metrics.kid(np.array([[0.0], [1.0]]), np.array([[1.0], [2.0]])) == pytest.approx(9.5)
+    # d = 2 divides the dot product: a = {(0, 0), (1, 1)}, b = {(1, 1), (2, 0)}: within a k = 1, within b
+    # (2/2 + 1)^3 = 8, across 1, 1, 8, 8 (mean 4.5): KID = 1 + 8 - 9 = 0
+    assert metrics.kid(np.array([[0.0, 0.0], [1.0, 1.0]]), np.array([[1.0, 1.0], [2.0, 0.0]])) == pytest.approx(0.0)
+    assert metrics.kid(np.zeros((1, 3)), np.zeros((5, 3))) == metrics.Unavailable("1 sample(s) on a side; KID needs 2")
+
+
+def test_kid_matches_a_brute_force_double_sum():
+    rng = np.random.default_rng(0)
+    a, b = rng.normal(size=(7, 5)), rng.normal(0.3, 1.2, size=(9, 5))
+
+    def k(x, y):
+        return (float(np.dot(x, y)) / 5 + 1.0) ** 3
+
+    within_a = sum(k(a[i], a[j]) for i in range(7) for j in range(7) if i != j) / (7 * 6)
+    within_b = sum(k(b[i], b[j]) for i in range(9) for j in range(9) if i != j) / (9 * 8)
+    across = sum(k(x, y) for x in a for y in b) / (7 * 9)
+    assert metrics.kid(a, b) == pytest.approx(within_a + within_b - 2 * across, rel=1e-12)
+
+
+def test_kid_has_no_small_sample_bias_where_fid_has_a_large_one():
+    # one distribution on both sides, 12 samples against 12 in 8 dimensions, 300 draws
+    rng = np.random.default_rng(1)
+    draws = [(rng.normal(size=(12, 8)), rng.normal(size=(12, 8))) for _ in range(300)]
+    kids = np.asarray([metrics.kid(a, b) for a, b in draws])
+    fids = np.asarray([metrics.fid(a, b) for a, b in draws])
+    assert abs(kids.mean()) < 3 * kids.std() / np.sqrt(len(kids))  # unbiased: 0 within its error
+    assert fids.mean() > 3 and fids.min() > 0  # the Frechet distance of one law (trace 8 a side): far from 0
+
+
 def test_accuracy_and_confusion():
     labels = np.array([0, 1, 2, 2])
     logits = np.eye(3)[[0, 2, 2, 1]]
@@ -148,48 +181,155 @@ def test_summary_counts_failed_replications_and_keeps_their_reasons():
     assert statistics.finite_values({"values": [1.0, None, 2.0]}) == [1.0, 2.0]
 
 
-def test_comparison_with_unavailable_entries_says_why():
-    good = {**statistics.summarize([1.0, 2.0, 3.0]), "values": [1.0, 2.0, 3.0]}
-    gone = {**statistics.summarize([metrics.Unavailable("50 samples < 64 dims")] * 3), "values": [None] * 3}
+def _summary(values):
+    return {**statistics.summarize(values), "values": [None if isinstance(v, metrics.Unavailable) else v
+                                                      for v in values]}
+
+
+def test_comparison_of_single_checkpoints_is_paired_and_says_why_where_it_cannot_be_made():
+    good = _summary([1.0, 2.0, 3.0])
+    gone = _summary([metrics.Unavailable("50 samples < 64 dims")] * 3)
     base = {"transfer": {"model": {"cra": good, "sra": good, "fmd": gone}, "real": {"cra": good, "sra": good}}}
-    other = {"transfer": {"model": {"cra": good, "sra": gone, "fmd": good}}}
-    text = report.comparison_tables("a", base, [("b", other)])
+    other = {"transfer": {"model": {"cra": _summary([1.5, 2.0, 3.1]), "sra": gone, "fmd": good}}}
+    text = report.comparison_tables("a", [("a", base)], [("b", [("b", other)])])
     fmd = next(line for line in text.splitlines() if line.startswith("FMD"))
-    assert "n/a (50 samples < 64 dims)" in fmd and "t-test needs 2+ values on each side; 0 and 3" in fmd
-    sra = next(line for line in text.splitlines() if line.startswith("SRA"))
-    assert "0 and" not in sra and "3 and 0" in sra
+    assert "n/a (50 samples < 64 dims)" in fmd and "2+ replications with a value on both sides; 0" in fmd
     cra = next(line for line in text.splitlines() if line.startswith("CRA"))
-    assert " 0.000 " in cra and "1.0" in cra  # identical samples: t = 0, p = 1
+    ref = scipy.stats.ttest_rel([1.0, 2.0, 3.0], [1.5, 2.0, 3.1])
+    assert "paired t, between checkpoints (3 shared replications)" in cra
+    assert f"{ref.statistic:.3f}" in cra and repr(float(ref.pvalue)) in cra
+    # the one test of the family: Holm leaves its p as it is
+    assert "over all 1 tests" in text and cra.count(repr(float(ref.pvalue))) == 2
     # both forms say what the samples are: a checkpoint's replications, not training runs with other seeds
-    assert text.splitlines()[1] == report.SCOPE and "other seeds" in report.SCOPE
-    assert report.SCOPE in report.comparison_tables("a", base, [("b", other)], markdown=True)
+    assert text.splitlines()[1] == report.SCOPE_CHECKPOINTS and "other seeds" in report.SCOPE_CHECKPOINTS
+    assert report.SCOPE_RUNS not in text
+    assert report.SCOPE_CHECKPOINTS in report.comparison_tables("a", [("a", base)], [("b", [("b", other)])],
+                                                                markdown=True)
+
+
+def _fake_run(seed, shift=0.0, replications=5):
+    """A metrics.json-like result whose transfer SRA and CRA replications are drawn around a run mean."""
+    rng = np.random.default_rng(seed)
+    centre = 0.5 + shift + 0.02 * rng.normal()
+    return {"replications": replications,
+            "transfer": {"model": {"sra": _summary((centre + 0.01 * rng.normal(size=replications)).tolist()),
+                                   "cra": _summary((0.9 + 0.01 * rng.normal(size=replications)).tolist())}}}
+
+
+def test_comparison_of_groups_is_welch_over_the_runs_means_with_holm_over_the_family():
+    a = [(f"a{k}", _fake_run(k)) for k in range(3)]
+    b = [(f"b{k}", _fake_run(10 + k, shift=0.1)) for k in range(3)]
+    c = [(f"c{k}", _fake_run(20 + k)) for k in range(2)]
+    text = report.comparison_tables("a0,a1,a2", a, [("b", b), ("c", c)])
+    lines = text.splitlines()
+    assert report.SCOPE_RUNS in text and report.SCOPE_CHECKPOINTS not in text
+    assert "over all 4 tests" in text
+    tests = {}
+    for name, other in (("b", b), ("c", c)):
+        for key, title in (("cra", "CRA %"), ("sra", "SRA %")):
+            ours = [r["transfer"]["model"][key]["mean"] for _, r in a]
+            theirs = [r["transfer"]["model"][key]["mean"] for _, r in other]
+            tests[(title, name)] = scipy.stats.ttest_ind(ours, theirs, equal_var=False)
+    ps = [t.pvalue for t in tests.values()]
+    order = np.argsort(ps)
+    holm = {}
+    running = 0.0
+    for k, i in enumerate(order):  # Holm's step-down, written out
+        running = max(running, min(1.0, (4 - k) * float(ps[i])))
+        holm[list(tests)[i]] = running
+    for (title, name), ref in tests.items():
+        line = next(l for l in lines if l.startswith(title) and f"  {name}  " in l)
+        n = 3 if name == "b" else 2
+        assert f"Welch's t over training runs (3 and {n} runs)" in line, line
+        assert f"{ref.statistic:.3f}" in line and repr(float(ref.pvalue)) in line
+        assert repr(holm[(title, name)]) in line
+    # a group cell holds the runs' mean and the runs' own means
+    sra = [100 * r["transfer"]["model"]["sra"]["mean"] for _, r in a]
+    assert " / ".join(f"{v:.2f}" for v in sra) in text
+    grouped = report.group_results(a)
+    assert grouped["transfer"]["model"]["sra"]["n"] == 3
+    assert grouped["transfer"]["model"]["sra"]["mean"] == pytest.approx(np.mean(sra) / 100)
+    assert "3 training runs, each the mean of its 5 replications" in report.tables(grouped)
+
+
+def test_a_group_against_a_single_run_is_no_test():
+    a = [(f"a{k}", _fake_run(k)) for k in range(3)]
+    out = report.compare(a, a[:1], "transfer", "model", "sra")
+    assert out.startswith("n/a (3 against 1 runs")
 
 
 @pytest.mark.parametrize("seed", range(4))
 def test_welch_matches_scipy(seed):
     rng = np.random.default_rng(seed)
     a, b = rng.normal(0, 1, 20), rng.normal(0.4, 2.0, 15)
-    ours = statistics.welch(a, b, comparisons=7)
+    ours = statistics.welch(a, b)
     ref = scipy.stats.ttest_ind(a, b, equal_var=False)
     assert ours["t"] == pytest.approx(ref.statistic, rel=1e-10)
     assert ours["p"] == pytest.approx(ref.pvalue, rel=1e-9)
     va, vb = a.var(ddof=1) / 20, b.var(ddof=1) / 15
     assert ours["df"] == pytest.approx((va + vb) ** 2 / (va ** 2 / 19 + vb ** 2 / 14))
-    assert ours["cohens_d"] == pytest.approx((a.mean() - b.mean()) / np.sqrt((a.var(ddof=1) + b.var(ddof=1)) / 2))
-    assert ours["alpha"] == pytest.approx(0.05 / 7)
-    assert ours["significant"] == (ref.pvalue < 0.05 / 7)
+    assert ours["n"] == (20, 15)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_paired_matches_scipy_ttest_rel(seed):
+    rng = np.random.default_rng(seed)
+    a = rng.normal(0, 1, 20)
+    b = a + rng.normal(0.2, 0.3, 20)  # the same replications, scored by two checkpoints
+    ours = statistics.paired(a, b)
+    ref = scipy.stats.ttest_rel(a, b)
+    assert ours["t"] == pytest.approx(ref.statistic, rel=1e-10)
+    assert ours["p"] == pytest.approx(ref.pvalue, rel=1e-9)
+    assert ours["df"] == 19 and ours["n"] == (20, 20)
+    # pairing matters: Welch's test on the same values is far weaker here
+    assert ours["p"] < scipy.stats.ttest_ind(a, b, equal_var=False).pvalue
+    with pytest.raises(ValueError, match="as many values on each side, got 20 and 19"):
+        statistics.paired(a, b[:19])
+
+
+def test_cohens_d_uses_the_df_weighted_pooled_sd():
+    a, b = [1.0, 2.0, 3.0, 6.0], [2.0, 4.0]
+    # by hand: var(a, ddof 1) = 14/3 (mean 3: 4 + 1 + 0 + 9 = 14), var(b) = 2 (mean 3);
+    # pooled = sqrt((3 * 14/3 + 1 * 2) / 4) = sqrt(4) = 2; d = (3 - 3) / 2 = 0; shift b by 1: d = -0.5
+    assert statistics.pooled_sd(np.asarray(a), np.asarray(b)) == pytest.approx(2.0)
+    assert statistics.cohens_d(a, [3.0, 5.0]) == pytest.approx(-0.5)
+    assert statistics.welch(a, [3.0, 5.0])["cohens_d"] == pytest.approx(-0.5)
+    # the unweighted mean of the variances would give sqrt((14/3 + 2) / 2) instead
+    assert statistics.cohens_d(a, [3.0, 5.0]) != pytest.approx(-1.0 / np.sqrt((14 / 3 + 2) / 2))
+
+
+def test_holm_matches_a_hand_computed_family_and_the_step_down_rule():
+    adjusted, rejected = statistics.holm([0.01, 0.04, 0.03, 0.005])
+    # sorted 0.005 * 4 = 0.02, 0.01 * 3 = 0.03, 0.03 * 2 = 0.06, 0.04 * 1 = 0.04 -> raised to 0.06
+    assert adjusted == pytest.approx([0.03, 0.06, 0.06, 0.02])
+    assert rejected == [True, False, False, True]
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        m = int(rng.integers(1, 9))
+        p = rng.uniform(0, 0.1, m) ** rng.uniform(0.5, 3)
+        alpha = 0.05
+        order = np.argsort(p)
+        want = np.zeros(m, bool)
+        for k, i in enumerate(order):  # reject while p_(k) <= alpha / (m - k), stop at the first that is not
+            if p[i] > alpha / (m - k):
+                break
+            want[i] = True
+        assert statistics.holm(p, alpha)[1] == want.tolist()
+    assert statistics.holm([]) == ([], [])
 
 
 def test_welch_of_identical_constant_samples_is_not_significant():
     out = statistics.welch(np.ones(20), np.ones(20))
-    assert out["t"] == 0.0 and out["p"] == 1.0 and not out["significant"]
+    assert out["t"] == 0.0 and out["p"] == 1.0
+    assert statistics.paired(np.ones(5), np.ones(5))["p"] == 1.0
 
 
 def test_welch_of_different_constant_samples_is_an_infinite_t_not_a_rounding_artefact():
     # np.var of twenty 0.1s is 2e-34, not 0: a naive test reports t = -1e16 instead of -inf.
     out = statistics.welch(np.full(20, 0.1), np.full(20, 0.3))
-    assert out["t"] == -math.inf and out["p"] == 0.0 and out["significant"]
+    assert out["t"] == -math.inf and out["p"] == 0.0
     assert out["cohens_d"] == -math.inf
+    assert statistics.paired(np.full(5, 0.1), np.full(5, 0.3))["t"] == -math.inf
 
 
 # -- the ST-GCN graph ----------------------------------------------------------------
@@ -302,19 +442,26 @@ def test_frechet_distances_without_enough_samples_are_unavailable_everywhere(eva
     saved = json.loads((workdir / "metrics.json").read_text())
     reason, unavailable = _fmd_reason(saved)
     assert unavailable, "the tiny run has fewer validation contents than ST-GCN feature dimensions"
-    for row in ("real", "no_transfer", "model"):
+    for row in ("no_transfer", "model"):
         fmd = saved["transfer"][row]["fmd"]
         assert fmd["n"] == 0 and fmd["values"] == [None, None] and fmd["failed"] == 2, row
         assert fmd["unavailable"] == reason and fmd["failures"] == {reason: 2}
+    half = min(16, saved["val_windows"]) // 2  # the real row: one half of the contents against the other
+    assert saved["transfer"]["real"]["fmd"]["unavailable"] == f"{half} samples < {max(4, round(256 * 0.125))} dims"
     assert f"n/a ({reason})" in (workdir / "report.md").read_text()
     assert f"n/a ({reason})" in report.tables(saved)
     gen = saved["generation"]
-    samples, dims = saved["generation_samples"], 30  # the GRU's 30-d features
-    for row in ("real", "model"):
+    dims = 30  # the GRU's 30-d features
+    for row, samples in (("real", saved["generation_samples"]), ("model", saved["generation_samples"]),
+                         ("real_heldout", saved["generation_samples_heldout"]),
+                         ("model_heldout", saved["generation_samples_heldout"])):
         if samples <= dims:
             assert gen[row]["fid"]["unavailable"] == f"{samples} samples {'<' if samples < dims else '='} {dims} dims"
         else:
             assert gen[row]["fid"]["n"] == 2
+        assert gen[row]["kid"]["n"] == 2, row  # KID is given at any size of 2+
+    for row in ("real", "no_transfer", "model"):
+        assert saved["transfer"][row]["kid"]["n"] == 2, row
 
 
 def test_metrics_record_the_evaluator_definition(evaluated, tiny_run):
@@ -353,9 +500,11 @@ def test_evaluators_cached_before_the_fixed_width_keep_their_definition():
 def test_real_rows_are_the_floor_of_the_model_rows(evaluated):
     results, _ = evaluated
     gen = results["generation"]
-    # two draws of the real data are far closer than a model trained for 4 steps
-    if gen["real"]["fid"]["n"]:
-        assert gen["real"]["fid"]["mean"] < gen["model"]["fid"]["mean"]
+    # two halves of the real data are far closer than a model trained for 4 steps, in both readings
+    for real, model in (("real", "model"), ("real_heldout", "model_heldout")):
+        if gen[real]["fid"]["n"]:
+            assert gen[real]["fid"]["mean"] < gen[model]["fid"]["mean"]
+        assert gen[real]["kid"]["mean"] < gen[model]["kid"]["mean"]
     assert gen["real"]["accuracy"]["mean"] > gen["model"]["accuracy"]["mean"]
     gt = results["ground_truth"]
     assert gt["transfer_mpjpe"]["mean"] > gt["no_transfer_mpjpe"]["mean"] > 0
@@ -407,8 +556,8 @@ def _tiny_eval_flags(folder, cache):
 
 
 def _comparison_rows(stdout: str) -> list[list[str]]:
-    """The cells of every row of the printed Tables 3-4, in order (generation, then transfer: both
-    have an "SRA %" row, so a row is known by its place, not by its title)."""
+    """The cells of every row of the printed Tables 3-4, in order (a row is known by its place: both tables have
+    an "SRA %" column)."""
     lines = stdout.split("Tables 3-4", 1)[1].split("Table 5 layout", 1)[0].strip().splitlines()[4:]
     return [re.split(r"\s{2,}", line.strip()) for line in lines if line.strip()]
 
@@ -433,24 +582,28 @@ def test_train_py_then_eval_py_compare_reuse_and_fresh(evaluated, tiny_run, tmp_
     ours, theirs = json.loads((other / "metrics.json").read_text()), json.loads(saved_base)
     assert ours["step"] == 2 and theirs["step"] == 4
     rows = iter(_comparison_rows(proc.stdout))
-    checked = 0
-    for section, columns in (("generation", report.GENERATION_COLUMNS), ("transfer", report.TRANSFER_COLUMNS)):
-        for key, title, _ in columns:
-            a, b = ours[section]["model"].get(key), theirs[section]["model"].get(key)
-            if not a or not b:  # the report leaves such a metric out too
+    checked, family = 0, []
+    for section, row_key, reading in report.COMPARED:
+        for key, title, _ in report._columns(section):
+            a, b = (report._entry(r, section, row_key, key) for r in (ours, theirs))
+            if not a and not b:  # the report leaves such a metric out too
                 continue
             row = next(rows)
-            assert row[:2] == [title, str(base)], row
-            if None in a["values"] or None in b["values"]:
-                assert row[4].startswith("n/a (a t-test needs 2+ values on each side"), row
+            assert row[:3] == [title, reading, str(base)], row
+            shared = [(x, y) for x, y in zip(a["values"], b["values"]) if x is not None and y is not None]
+            if len(shared) < 2:
+                assert row[5].startswith("n/a (a paired test needs 2+ replications"), row
                 continue
-            ref = scipy.stats.ttest_ind(a["values"], b["values"], equal_var=False)
-            if not np.isfinite(ref.statistic):  # constant values on both sides: scipy has no t either
+            assert row[5] == "paired t, between checkpoints (2 shared replications)", row
+            ref = scipy.stats.ttest_rel(*zip(*shared))
+            family.append(float(row[8]))
+            if not np.isfinite(ref.statistic):  # no spread in the differences: scipy has no t either
                 continue
-            assert float(row[4]) == pytest.approx(ref.statistic, abs=5e-4), (title, row)
-            assert float(row[6]) == pytest.approx(ref.pvalue, rel=1e-9), (title, row)
+            assert float(row[6]) == pytest.approx(ref.statistic, abs=5e-4), (title, row)
+            assert float(row[8]) == pytest.approx(ref.pvalue, rel=1e-9), (title, row)
             checked += 1
     assert checked >= 2, rows
+    assert f"over all {len(family)} tests" in proc.stdout and report.SCOPE_CHECKPOINTS in proc.stdout
     assert f"n/a ({_fmd_reason(ours)[0]})" in proc.stdout  # the FMD cells of the printed tables
     # eval.py again: its own metrics.json is current now and is reused; --fresh recomputes it
     first_time = (other / "metrics.json").stat().st_mtime_ns
@@ -463,6 +616,19 @@ def test_train_py_then_eval_py_compare_reuse_and_fresh(evaluated, tiny_run, tmp_
     recomputed = json.loads((other / "metrics.json").read_text())
     for section in ("generation", "transfer"):  # as JSON text: an unavailable mean is NaN, unequal to itself
         assert json.dumps(recomputed[section], sort_keys=True) == json.dumps(ours[section], sort_keys=True)
+    # groups of runs (both metrics.json current, so reused): the group tables and Welch's t over the runs
+    markdown = tmp_path / "tables.md"
+    group = _eval_py("--ckpt", f"{other},{base}", "--compare", f"{base},{other}", "--markdown", markdown, *flags)
+    assert group.returncode == 0, group.stderr[-3000:]
+    assert "2 training runs, each the mean of its 2 replications" in group.stdout
+    assert "Welch's t over training runs (2 and 2 runs)" in group.stdout and report.SCOPE_RUNS in group.stdout
+    sra = [ours["transfer"]["model"]["sra"]["mean"], theirs["transfer"]["model"]["sra"]["mean"]]
+    assert f"{100 * np.mean(sra):.2f} ± {100 * 1.96 * np.std(sra) / np.sqrt(2):.2f}" in group.stdout
+    assert "**Tables 3-4" in markdown.read_text() and "| Ours |" in markdown.read_text()
+    mixed = _eval_py("--ckpt", f"{other},{base}", "--compare", base, *flags)
+    assert mixed.returncode != 0 and "Traceback" not in mixed.stderr
+    assert mixed.stderr.strip().splitlines()[-1] == (f"error: --ckpt names 2 run(s) and --compare {base} 1: compare "
+                                                     "groups of 2+ training runs with each other, or single checkpoints")
 
 
 def test_eval_py_on_a_folder_without_a_checkpoint(tmp_path):
@@ -580,12 +746,13 @@ def test_each_transfer_pair_is_stylized_and_scored_once_per_evaluation(evaluated
     assert pairs[1] - pairs[0] and pairs[1] & pairs[0]  # the second draw has new pairs and old ones
     for (content, ref), new in ((first, len(pairs[0])), (second, len(pairs[1] - pairs[0])), (first, None)):
         stylized.clear()
-        f_act, lg_act, lg_sty = protocol._pair_predictions(ctx, content, ref, key, False)
+        f_act, lg_act, lg_sty, skate = protocol._pair_predictions(ctx, content, ref, key, False)
         assert stylized == ([new] if new else [])  # only the pairs not drawn before, once each
         out = stylize(ctx, content, ref)  # every pair stylized and scored where it is used
         want_f, want_act = ctx.predict("stgcn_action", out, ds.lengths[content], key)
         _, want_sty = ctx.predict("stgcn_style", out, ds.lengths[content], key)
-        for got, want in ((f_act, want_f), (lg_act, want_act), (lg_sty, want_sty)):
+        want_skate = contacts.skating_ratio(run.denormalize(out), ds.spec.fps, ds.height, ds.lengths[content])
+        for got, want in ((f_act, want_f), (lg_act, want_act), (lg_sty, want_sty), (skate, want_skate)):
             assert got.shape == want.shape
             np.testing.assert_allclose(got, want, **_SAME_WINDOWS)
 
@@ -629,7 +796,7 @@ def test_a_prototype_run_also_gets_the_style_named_row(evaluated, tiny_run, tmp_
     assert not np.allclose(named, protocol.stylize_pairs(ctx, content, ref), atol=1e-3)
 
     rows, _ = protocol.transfer_replication(ctx, 0)
-    assert sorted(rows) == ["model", "named", "no_transfer", "real"]
+    assert sorted(rows) == ["model", "named", "no_transfer", "real", "references"]
     _, logits = ctx.predict("stgcn_style", named, ds.lengths[content], jax.random.key(0))
     assert rows["named"]["sra"] == pytest.approx(np.mean(logits.argmax(-1) == target))
     kwargs = dict(cache_dir=str(tiny_run.cache), evaluators_dir=str(folder), progress=False)

@@ -3,6 +3,13 @@
 FID = |mu1 - mu2|^2 + Tr(S1 + S2 - 2 (S1 S2)^1/2), unbiased covariances, scipy sqrtm. With no more samples than
 feature dimensions a covariance is singular and the figure is ``Unavailable``; an imaginary part of the root above
 ``IMAG_TOLERANCE`` (relative to its largest real entry) raises ``FrechetError``, never dropped.
+
+KID (Binkowski et al. 2018, "Demystifying MMD GANs") = the unbiased estimate of the squared maximum mean discrepancy
+with the cubic polynomial kernel k(x, y) = (x.y / d + 1)^3 on the same d-dimensional features:
+mean of k(a_i, a_j) over i != j + mean of k(b_i, b_j) over i != j - 2 mean of k(a_i, b_j) over all i, j.
+Unlike FID it has no bias at small N (its expectation is the population MMD^2, 0 for one distribution; a single
+estimate can be negative), so it is given where FID cannot be estimated. Binkowski et al. average it over random
+subsets of 1000 samples; our sets are smaller, and it is computed once on each replication's whole sets.
 """
 
 from __future__ import annotations
@@ -62,6 +69,25 @@ def frechet_or_unavailable(features_a: np.ndarray, features_b: np.ndarray) -> fl
         return fid(features_a, features_b)
     except FrechetError as e:
         return Unavailable(f"failed: {e}")
+
+
+def kid(features_a: np.ndarray, features_b: np.ndarray) -> float | Unavailable:
+    """The unbiased MMD^2 estimate with the cubic polynomial kernel (module docstring) of features [N, F] and
+    [M, F]; Unavailable with fewer than 2 samples on a side."""
+    a = np.asarray(features_a, np.float64)
+    b = np.asarray(features_b, np.float64)
+    m, n = a.shape[0], b.shape[0]
+    if min(m, n) < 2:
+        return Unavailable(f"{min(m, n)} sample(s) on a side; KID needs 2")
+    dims = a.shape[1]
+
+    def kernel(x, y):
+        return (x @ y.T / dims + 1.0) ** 3
+
+    k_aa, k_bb = kernel(a, a), kernel(b, b)
+    within_a = (k_aa.sum() - np.trace(k_aa)) / (m * (m - 1))
+    within_b = (k_bb.sum() - np.trace(k_bb)) / (n * (n - 1))
+    return float(within_a + within_b - 2.0 * kernel(a, b).mean())
 
 
 def accuracy(logits_or_predictions: np.ndarray, labels: np.ndarray) -> float:

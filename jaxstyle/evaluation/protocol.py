@@ -1,18 +1,26 @@
 """The evaluation protocol: 20 replications of generation (Table 1) and style transfer (Table 2).
 
-Generation (Table 1 layout), per replication r (seed r): GT1 and GT2 are two independent draws of
-``generation_samples`` training windows (at most half of them, so that the two differ). For every GT1 window the
-generator makes one motion of the same action and length, stylized with a real training window of the same style as
-reference. The GRU classifier's 30-d features give FID (against GT1), Diversity and Multimodality; its predictions
-give Accuracy against the conditioning action. The real row scores GT1 itself, with FID = FID(GT1, GT2).
+Generation (Table 1 layout), per replication r (seed r), in two readings:
+
+- on training windows, the field's convention (Action2Motion's): GT1 and GT2 are two disjoint random halves of up to
+  ``generation_samples`` training windows each. For every GT1 window the generator makes one motion of the same
+  action and length, stylized with a training window of the same style as reference. The evaluators were trained on
+  these windows, so the real row here is a ceiling on data they have seen.
+- held out, on validation windows: the same with GT1, GT2 and the style references drawn from the validation
+  split (GT1 and GT2 each up to half of it).
+
+The GRU classifier's 30-d features give FID and KID (against GT1), Diversity and Multimodality; its predictions give
+Accuracy against the conditioning action; the style ST-GCN gives SRA. The real rows score GT1 itself, with FID and KID
+of GT1 against GT2.
 
 Style transfer (Table 2 layout), per replication r: up to ``transfer_contents`` validation windows as content, each
 with a validation reference of every style present (from another clip where one exists). CRA = ST-GCN action
-accuracy against the content's action; SRA = ST-GCN style accuracy against the reference's style; FMD = FID of the
-action ST-GCN's features of the results against the real validation windows (unavailable, with the reason, when
-there are no more distinct contents than feature dimensions). The real row scores the content windows themselves
-(its FMD is theirs against themselves, 0 wherever it can be estimated); the "no transfer" row returns the content
-unchanged (its SRA is what a stylizer that ignores the reference gets).
+accuracy against the content's action; SRA = ST-GCN style accuracy against the reference's style; FMD and KID = FID and
+KID of the action ST-GCN's features of the results against the real validation contents (FMD unavailable, with the
+reason, when there are no more distinct contents than feature dimensions); the foot-skate ratio is GMD's
+(``contacts.skating_ratio``), of the results, the contents and the references. The real row scores the content
+windows themselves, its FMD and KID one random half of them against the other; the "no transfer" row returns the
+content unchanged (its SRA is what a stylizer that ignores the reference gets).
 
 On the synthetic data, ground truth: the same content rendered in the target style is known, so the mean per-joint
 position error of a transfer to it is reported next to the error of doing nothing.
@@ -26,11 +34,16 @@ from typing import Any, Callable
 import jax
 import numpy as np
 
-from jaxstyle import batching
+from jaxstyle import batching, contacts
 from jaxstyle.data import MotionDataset
 from jaxstyle.evaluation import metrics
 from jaxstyle.evaluation.evaluators import Evaluator
 from jaxstyle.inference import Run, check_strength, strengthened
+
+# The protocol's version, in metrics.json: a metrics.json of another version is computed again, not reused.
+# 2: Table 1 read on training and held-out validation windows, GT1 and GT2 disjoint; KID; Table 2's real distance
+# between two halves of the contents; the foot-skate ratio.
+VERSION = 2
 
 # Bytes of per-window results an evaluation keeps (``Context.per_window``); past it, new results
 # are computed and used but not kept.
@@ -139,17 +152,19 @@ def strength(cfg) -> float:
         raise ValueError(f"eval config {e}") from None
 
 
-def generation_sample_count(ds: MotionDataset, cfg) -> int:
-    """Windows in each of GT1 and GT2: ``generation_samples``, at most half the training windows."""
-    return max(2, min(int(cfg.generation_samples), len(ds.train_indices) // 2))
+def generation_sample_count(ds: MotionDataset, cfg, pool: np.ndarray | None = None) -> int:
+    """Windows in each of GT1 and GT2, two disjoint halves of `pool` (the training windows when None):
+    ``generation_samples``, at most half the pool."""
+    pool = ds.train_indices if pool is None else pool
+    return min(int(cfg.generation_samples), len(pool) // 2)
 
 
-def generated_motions(ctx: Context, gt1: np.ndarray, rng: np.random.Generator,
-                      key: jax.Array) -> tuple[np.ndarray, np.ndarray | None]:
+def generated_motions(ctx: Context, gt1: np.ndarray, rng: np.random.Generator, key: jax.Array,
+                      references: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray | None]:
     """(generated, stylized) motions of Table 1 for the real windows `gt1`.
 
     One generated motion per window, of its action and length; stylized (None for a run without a stylizer) with a
-    training window of the same style, drawn from `rng`, as reference.
+    window of the same style from `references` (the training windows when None), drawn from `rng`, as reference.
     """
     run, ds = ctx.run, ctx.ds
     actions, styles, mask = ds.action[gt1], ds.style[gt1], ds.mask[gt1]
@@ -157,46 +172,55 @@ def generated_motions(ctx: Context, gt1: np.ndarray, rng: np.random.Generator,
                                       key=jax.random.fold_in(key, 0), size=batching.BATCH)  # draws per batch
     if not run.has("stylizer"):
         return generated, None
-    by_style = _by_label(ds.style, ds.train_indices)
+    by_style = _by_label(ds.style, ds.train_indices if references is None else references)
     refs = np.asarray([rng.choice(by_style[int(s)]) for s in styles])
     return generated, batching.over_batches(run.inject, generated, ctx.style_codes(refs), mask)
 
 
 def generation_replication(ctx: Context, r: int) -> dict[str, dict[str, float]]:
-    """One replication of Table 1: {'model': {...}, 'real': {...}}."""
-    run, ds, cfg = ctx.run, ctx.ds, ctx.cfg
+    """One replication of Table 1, in two readings: on training windows ('real', 'model': the field's convention, as
+    Action2Motion), and held out on validation windows ('real_heldout', 'model_heldout')."""
     rng = np.random.default_rng(r)
     key = jax.random.key(r)
-    train = ds.train_indices
-    # Two independent draws of real windows. At most half the training windows each, so that
-    # the real row compares two different samples (two shuffles of a whole set have FID 0).
-    n = generation_sample_count(ds, cfg)
-    gt1, gt2 = rng.permutation(train)[:n], rng.permutation(train)[:n]
+    model, real = _generation_reading(ctx, ctx.ds.train_indices, rng, key)
+    model_val, real_val = _generation_reading(ctx, ctx.ds.val_indices, rng, jax.random.fold_in(key, 2))
+    return {"real": real, "model": model, "real_heldout": real_val, "model_heldout": model_val}
+
+
+def _generation_reading(ctx: Context, pool: np.ndarray, rng: np.random.Generator,
+                        key: jax.Array) -> tuple[dict[str, Any], dict[str, Any]]:
+    """(model row, real row) of Table 1 on the windows `pool`: GT1 and GT2 its two disjoint random halves (of
+    ``generation_sample_count`` windows each); the motions generated for GT1's actions and lengths, stylized with
+    references of GT1's styles from `pool`."""
+    run, ds, cfg = ctx.run, ctx.ds, ctx.cfg
+    n = generation_sample_count(ds, cfg, pool)
+    names = ["fid", "kid", "accuracy", "diversity", "multimodality"] + ["sra"] * run.has("stylizer")
+    if n < 2:
+        why = metrics.Unavailable(f"{len(pool)} windows; two disjoint halves need 4")
+        return dict.fromkeys(names, why), dict.fromkeys(names, why)
+    order = rng.permutation(pool)
+    gt1, gt2 = order[:n], order[n:2 * n]
     actions, styles, lengths = ds.action[gt1], ds.style[gt1], ds.lengths[gt1]
-    generated, stylized = generated_motions(ctx, gt1, rng, key)
+    generated, stylized = generated_motions(ctx, gt1, rng, key, pool)
     motion = generated if stylized is None else stylized
     gru_key = jax.random.fold_in(key, 1)
     f_gen, lg_gen = ctx.predict("gru_action", motion, lengths, gru_key)
     f1, lg1 = ctx.predict("gru_action", ctx.motion(gt1), lengths, gru_key)
     f2, _ = ctx.predict("gru_action", ctx.motion(gt2), ds.lengths[gt2], gru_key)
-    model = {
-        "fid": metrics.frechet_or_unavailable(f1, f_gen),
-        "accuracy": metrics.accuracy(lg_gen, actions),
-        "diversity": metrics.diversity(f_gen, rng, cfg.diversity_pairs),
-        "multimodality": metrics.multimodality(f_gen, actions, rng, cfg.multimodality_pairs),
-    }
-    real = {
-        "fid": metrics.frechet_or_unavailable(f1, f2),
-        "accuracy": metrics.accuracy(lg1, actions),
-        "diversity": metrics.diversity(f1, rng, cfg.diversity_pairs),
-        "multimodality": metrics.multimodality(f1, actions, rng, cfg.multimodality_pairs),
-    }
+    model = {"fid": metrics.frechet_or_unavailable(f1, f_gen), "kid": metrics.kid(f1, f_gen),
+             "accuracy": metrics.accuracy(lg_gen, actions),
+             "diversity": metrics.diversity(f_gen, rng, cfg.diversity_pairs),
+             "multimodality": metrics.multimodality(f_gen, actions, rng, cfg.multimodality_pairs)}
+    real = {"fid": metrics.frechet_or_unavailable(f1, f2), "kid": metrics.kid(f1, f2),
+            "accuracy": metrics.accuracy(lg1, actions),
+            "diversity": metrics.diversity(f1, rng, cfg.diversity_pairs),
+            "multimodality": metrics.multimodality(f1, actions, rng, cfg.multimodality_pairs)}
     if run.has("stylizer"):
         _, lg_style = ctx.predict("stgcn_style", motion, lengths, key)
         _, lg_real = ctx.predict_windows("stgcn_style", gt1, key)
         model["sra"] = metrics.accuracy(lg_style, styles)
         real["sra"] = metrics.accuracy(lg_real, styles)
-    return {"model": model, "real": real}
+    return model, real
 
 
 def transfer_pairs(ds: MotionDataset, rng: np.random.Generator, max_contents: int):
@@ -234,30 +258,45 @@ def transfer_replication(ctx: Context, r: int) -> tuple[dict[str, dict[str, floa
     rows = {"model": model}
     if has_named_row(ctx.run):  # ours: the style named, not read from the reference
         rows["named"], _, _ = _transfer_scores(ctx, content, ref, target, key, f_real, named=True)
+    half = rng.permutation(len(unique))  # the real row's distance: one half of the contents against the other
+    first, second = f_real[half[:len(half) // 2]], f_real[half[len(half) // 2:2 * (len(half) // 2)]]
+    skate = window_skating_ratios(ctx, unique)
     real = {"cra": metrics.accuracy(lg_real_act, ds.action[unique]),
             "sra": metrics.accuracy(lg_real_sty, ds.style[unique]),
-            "fmd": metrics.frechet_or_unavailable(f_real, f_real)}
+            "fmd": metrics.frechet_or_unavailable(first, second), "kid": metrics.kid(first, second),
+            "skate_ratio": float(skate.mean())}
     identity = {"cra": metrics.accuracy(lg_real_act[same], ds.action[content]),
                 "sra": metrics.accuracy(lg_real_sty[same], target),
-                "fmd": metrics.frechet_or_unavailable(f_real, f_real[same])}
+                "fmd": metrics.frechet_or_unavailable(f_real, f_real[same]), "kid": metrics.kid(f_real, f_real[same]),
+                "skate_ratio": float(skate[same].mean())}
+    references = {"skate_ratio": float(window_skating_ratios(ctx, ref).mean())}
     preds = {"cra_true": ds.action[content], "cra_pred": lg_act.argmax(-1),
              "sra_true": target, "sra_pred": lg_sty.argmax(-1)}
-    return {**rows, "real": real, "no_transfer": identity}, preds
+    return {**rows, "real": real, "no_transfer": identity, "references": references}, preds
+
+
+def window_skating_ratios(ctx: Context, indices: np.ndarray) -> np.ndarray:
+    """The GMD foot-skate ratio (``contacts.skating_ratio``) of the dataset's windows `indices`, kept per window."""
+    ds = ctx.ds
+    return ctx.per_window("skating_ratio", indices, lambda w: (contacts.skating_ratio(
+        ds.windows[w], ds.spec.fps, ds.height, ds.lengths[w]),))[0]
 
 
 def _transfer_scores(ctx: Context, content: np.ndarray, ref: np.ndarray, target: np.ndarray, key: jax.Array,
                      f_real: np.ndarray, named: bool = False) -> tuple[dict[str, float], np.ndarray, np.ndarray]:
     """CRA, SRA and FMD of the (content, reference) pairs' results, meant to be in styles `target`,
     and the action and style evaluators' logits."""
-    f_out, lg_act, lg_sty = _pair_predictions(ctx, content, ref, key, named)
+    f_out, lg_act, lg_sty, skate = _pair_predictions(ctx, content, ref, key, named)
     scores = {"cra": metrics.accuracy(lg_act, ctx.ds.action[content]), "sra": metrics.accuracy(lg_sty, target),
-              "fmd": metrics.frechet_or_unavailable(f_real, f_out)}
+              "fmd": metrics.frechet_or_unavailable(f_real, f_out), "kid": metrics.kid(f_real, f_out),
+              "skate_ratio": float(skate.mean())}
     return scores, lg_act, lg_sty
 
 
 def _pair_predictions(ctx: Context, content: np.ndarray, ref: np.ndarray, key: jax.Array,
-                      named: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The action ST-GCN's features and logits and the style ST-GCN's logits of each pair's result.
+                      named: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The action ST-GCN's features and logits, the style ST-GCN's logits and the GMD foot-skate ratio
+    (``contacts.skating_ratio``) of each pair's result.
 
     A pair's result is the same in every replication and the ST-GCNs are deterministic, so each distinct (content,
     reference) pair is stylized and scored once per evaluation and kept (``Context.per_window``, keyed by content *
@@ -273,7 +312,8 @@ def _pair_predictions(ctx: Context, content: np.ndarray, ref: np.ndarray, key: j
         lengths = ctx.ds.lengths[c]
         f_act, lg_act = ctx.predict("stgcn_action", out, lengths, key, batching.BATCH)
         _, lg_sty = ctx.predict("stgcn_style", out, lengths, key, batching.BATCH)
-        return f_act, lg_act, lg_sty
+        skate = contacts.skating_ratio(ctx.run.denormalize(out), ctx.ds.spec.fps, ctx.ds.height, lengths)
+        return f_act, lg_act, lg_sty, skate
 
     return ctx.per_window("pairs_named" if named else "pairs", content.astype(np.int64) * n + ref, compute)
 

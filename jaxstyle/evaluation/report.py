@@ -8,28 +8,49 @@ from typing import Any
 import numpy as np
 
 # (key, column title, shown as percent)
-GENERATION_COLUMNS = (("fid", "FID (lower)", False), ("accuracy", "Accuracy %", True),
+GENERATION_COLUMNS = (("fid", "FID (lower)", False), ("kid", "KID (lower)", False), ("accuracy", "Accuracy %", True),
                       ("diversity", "Diversity (->real)", False), ("multimodality", "Multimodality (->real)", False),
                       ("sra", "SRA %", True))
-TRANSFER_COLUMNS = (("cra", "CRA %", True), ("sra", "SRA %", True), ("fmd", "FMD (lower)", False))
+TRANSFER_COLUMNS = (("cra", "CRA %", True), ("sra", "SRA %", True), ("fmd", "FMD (lower)", False),
+                    ("kid", "KID (lower)", False), ("skate_ratio", "Foot-skate ratio (GMD)", False))
 GROUND_TRUTH_ROWS = (("transfer_mpjpe", "stylized vs ground truth"), ("no_transfer_mpjpe", "content unchanged vs ground truth"))
+# (row key, row title) of Tables 1 and 2
+GENERATION_ROWS = (("real", "Real, training windows (GT1 vs GT2; the field's convention)"),
+                   ("model", "Ours, against training windows"),
+                   ("real_heldout", "Real, held-out validation windows (GT1 vs GT2)"),
+                   ("model_heldout", "Ours, against validation windows (validation references)"))
+# Runs with a learned code per style (the prototype code) also get Table 2 with each reference's style named
+# instead of read from the reference: ours, not the paper's protocol.
+NAMED_ROW = "Ours, style named (not the paper's)"
+TRANSFER_ROWS = (("real", "Real (FMD, KID: one half of the contents vs the other)"),
+                 ("no_transfer", "No transfer (content unchanged)"), ("model", "Ours"), ("named", NAMED_ROW),
+                 ("references", "Style references (real)"))
+NAMED_NOTE = ("  (style named: each pair's code is the run's learned code of the reference's style label, "
+              "as `stylize --style-label` uses; the paper's protocol reads the code from the reference, row Ours)")
+INTERVAL = "mean ± 1.96·σ/√n, σ the population standard deviation (Action2Motion)"
+# The rows a comparison tests: (section, row or None for the section itself, the reading's name)
+COMPARED = (("generation", "model", "Table 1, training windows"), ("generation", "model_heldout", "Table 1, held out"),
+            ("transfer", "model", "Table 2"), ("ground_truth", None, "ground truth"))
 
 
-def cell(summary: dict[str, Any] | None, percent: bool) -> str:
-    """'mean ± ci95'; 'n/a (reason)' where no replication gave a number; the failed ones counted."""
+def cell(summary: dict[str, Any] | None, percent: bool, per_run: bool = False) -> str:
+    """'mean ± ci95'; 'n/a (reason)' where no replication (or run) gave a number; the failed ones counted;
+    with `per_run`, the values themselves after it."""
     if not summary:
         return "-"
     if summary.get("n", 0) == 0:
         return f"n/a ({summary.get('unavailable') or 'no value'})"
     scale = 100.0 if percent else 1.0
     text = f"{summary['mean'] * scale:.2f} ± {summary['ci95'] * scale:.2f}"
+    if per_run:
+        text += " [" + " / ".join("n/a" if v is None else f"{v * scale:.2f}" for v in summary["values"]) + "]"
     if summary.get("failed"):
-        text += f" ({summary['failed']} of {summary['replications']} replications failed)"
+        text += f" ({summary['failed']} of {summary['replications']} {'runs' if per_run else 'replications'} failed)"
     return text
 
 
-def _table(title: str, columns, rows: list[tuple[str, dict]], markdown: bool) -> str:
-    body = [[name] + [cell(values.get(key), pct) for key, _, pct in columns] for name, values in rows]
+def _table(title: str, columns, rows: list[tuple[str, dict]], markdown: bool, per_run: bool = False) -> str:
+    body = [[name] + [cell(values.get(key), pct, per_run) for key, _, pct in columns] for name, values in rows]
     return _grid(title, ["Method"] + [c[1] for c in columns], body, markdown)
 
 
@@ -45,88 +66,195 @@ def _grid(title: str, header: list[str], body: list[list[str]], markdown: bool, 
                      + [fmt.format(*r) for r in body])
 
 
-# Runs with a learned code per style (the prototype code) also get Table 2 with each reference's style named
-# instead of read from the reference: ours, not the paper's protocol.
-NAMED_ROW = "Ours, style named (not the paper's)"
-NAMED_NOTE = ("  (style named: each pair's code is the run's learned code of the reference's style label, "
-              "as `stylize --style-label` uses; the paper's protocol reads the code from the reference, row Ours)")
+def _samples(results: dict[str, Any]) -> str:
+    """What a table's ± is over: the replications of one run, or the runs of a group."""
+    if results.get("runs"):
+        return (f"{len(results['runs'])} training runs, each the mean of its {results['replications']} replications; "
+                f"{INTERVAL} over the runs; [the runs' own means]")
+    return f"{results['replications']} replications, {INTERVAL}"
 
 
 def tables(results: dict[str, Any], markdown: bool = False) -> str:
-    """Table 1 (generation), Table 2 (style transfer) and, on synthetic data, the ground-truth error."""
-    n = results["replications"]
+    """Table 1 (generation), Table 2 (style transfer) and, on synthetic data, the ground-truth error; of one run's
+    results or of a group's (``group_results``)."""
     tag = " [SYNTHETIC DATA]" if results.get("synthetic") else ""
+    per_run = bool(results.get("runs"))
     out = []
     gen = results.get("generation")
     if gen:
-        out.append(_table(f"Table 1 - action-conditioned stylized generation{tag} ({n} replications, "
-                          "mean ± 1.96·σ/√n)", GENERATION_COLUMNS,
-                          [("Real (GT1 vs GT2)", gen["real"]), ("Ours", gen["model"])], markdown))
+        rows = [(title, gen[key]) for key, title in GENERATION_ROWS if key in gen]
+        out.append(_table(f"Table 1 - action-conditioned stylized generation{tag} ({_samples(results)})",
+                          GENERATION_COLUMNS, rows, markdown, per_run))
     else:
         out.append("Table 1 - not available: this run has no trained generator (config.train.generator=False)")
     tr = results.get("transfer")
     if tr:
         strength = results.get("strength", 1.0)
         at = "" if strength == 1.0 else f", transfer strength {strength:g}"
-        rows = [("Real", tr["real"]), ("No transfer (content unchanged)", tr["no_transfer"]), ("Ours", tr["model"])]
-        if "named" in tr:
-            rows.append((NAMED_ROW, tr["named"]))
-        out.append(_table(f"Table 2 - style transfer on the validation split{tag} ({n} replications{at})",
-                          TRANSFER_COLUMNS, rows, markdown))
+        rows = [(title, tr[key]) for key, title in TRANSFER_ROWS if key in tr]
+        out.append(_table(f"Table 2 - style transfer on the validation split{tag} ({_samples(results)}{at})",
+                          TRANSFER_COLUMNS, rows, markdown, per_run))
         if "named" in tr:
             out.append(NAMED_NOTE)
     gt = results.get("ground_truth")
     if gt:
-        h = results.get("height", float("nan"))
-        title = (f"Ground-truth style transfer error [SYNTHETIC DATA] (mean per-joint position error, "
-                 f"file units; skeleton height {h:.2f})")
-        rows = [(name, cell(gt[key], False), cell(gt[key + "_rel_height"], True)) for key, name in GROUND_TRUTH_ROWS]
-        if markdown:
-            lines = [f"**{title}**", "", "| | error | % of height |", "|---|---|---|"]
-            lines += [f"| {name} | {error} | {rel} |" for name, error, rel in rows]
-        else:
-            lines = [title] + [f"  {name:36s} {error:>16s}   ({rel} % of height)" for name, error, rel in rows]
-        out.append("\n".join(lines))
+        out.append(_ground_truth_table(results, gt, markdown, per_run))
     return "\n\n".join(out)
 
 
-# What the t-tests compare: the evaluation's replications of two trained checkpoints, not two training runs.
-SCOPE = ("The samples are each checkpoint's evaluation replications (new draws of motions, pairs and "
-         "references), so p says these two checkpoints differ; it does not hold the spread between training "
-         "runs of one config with other seeds, which can be larger (RESULTS.md).")
+def _ground_truth_table(results: dict[str, Any], gt: dict[str, Any], markdown: bool, per_run: bool) -> str:
+    h = results.get("height", float("nan"))
+    title = (f"Ground-truth style transfer error [SYNTHETIC DATA] (mean per-joint position error, "
+             f"file units; skeleton height {h:.2f}; {_samples(results)})")
+    rows = [(name, cell(gt[key], False, per_run), cell(gt[key + "_rel_height"], True, per_run))
+            for key, name in GROUND_TRUTH_ROWS]
+    if markdown:
+        lines = [f"**{title}**", "", "| | error | % of height |", "|---|---|---|"]
+        lines += [f"| {name} | {error} | {rel} |" for name, error, rel in rows]
+    else:
+        lines = [title] + [f"  {name:36s} {error:>16s}   ({rel} % of height)" for name, error, rel in rows]
+    return "\n".join(lines)
 
 
-def comparison_tables(base_name: str, base: dict, others: list[tuple[str, dict]], markdown: bool = False) -> str:
-    """Paper Tables 3-4 (Welch's t, df, p, Cohen's d, Bonferroni) and Table 5 (CRA/SRA per checkpoint)."""
-    from jaxstyle.evaluation.statistics import finite_values, welch
-    m = len(others)
-    header = ["metric", "vs", "ours", "theirs", "t", "df", "p (unrounded)", "Cohen's d", f"p < {0.05 / m:.4g}"]
-    rows = []
-    for section, columns in (("generation", GENERATION_COLUMNS), ("transfer", TRANSFER_COLUMNS)):
-        for key, title, pct in columns:
-            a = ((base.get(section) or {}).get("model") or {}).get(key)
-            if not a:
-                continue
-            for name, other in others:
-                b = ((other.get(section) or {}).get("model") or {}).get(key)
-                if not b:
+# ----------------------------------------------------------------------------
+# Groups of runs and their comparison
+
+
+def _entry(results: dict[str, Any], section: str, row: str | None, key: str) -> dict[str, Any] | None:
+    """A run's summary of metric `key` in `section` (its `row`, or the section itself when None), or None."""
+    block = results.get(section) or {}
+    block = block if row is None else block.get(row) or {}
+    return block.get(key)
+
+
+def run_means(runs: list[tuple[str, dict]], section: str, row: str | None, key: str) -> dict[str, Any] | None:
+    """The summary over `runs` of each run's figure (its mean over its replications) of one metric, its 'values' the
+    runs' figures (None where a run has none); None where no run has the metric."""
+    from jaxstyle.evaluation.metrics import Unavailable
+    from jaxstyle.evaluation.statistics import summarize
+    entries = [_entry(res, section, row, key) for _, res in runs]
+    if all(e is None for e in entries):
+        return None
+    figures = [None if e is None else (e["mean"] if e.get("n") else Unavailable(e.get("unavailable") or "no value"))
+               for e in entries]
+    return {**summarize(figures), "values": [f if isinstance(f, float) else None for f in figures]}
+
+
+def group_results(runs: list[tuple[str, dict]]) -> dict[str, Any]:
+    """A results dict of a group of runs (of one config, other training seeds) for ``tables``: every figure the
+    summary over the runs of each run's mean."""
+    first = runs[0][1]
+    out = {k: first[k] for k in ("synthetic", "height", "strength", "replications") if k in first}
+    out["runs"] = [name for name, _ in runs]
+    for section in ("generation", "transfer"):
+        rows = {row for _, res in runs for row in (res.get(section) or {})}
+        out[section] = {row: {key: s for key in {k for _, res in runs for k in ((res.get(section) or {}).get(row) or {})}
+                              if (s := run_means(runs, section, row, key))} for row in sorted(rows)} or None
+    keys = {k for _, res in runs for k in (res.get("ground_truth") or {})}
+    out["ground_truth"] = {key: run_means(runs, "ground_truth", None, key) for key in keys} or None
+    return out
+
+
+def _columns(section: str):
+    """The metrics a comparison tests in `section` (of the ground truth, the stylized result's error alone: doing
+    nothing scores the same for every run)."""
+    if section == "ground_truth":
+        return [(key, title, False) for key, title in GROUND_TRUTH_ROWS[:1]]
+    return GENERATION_COLUMNS if section == "generation" else TRANSFER_COLUMNS
+
+
+def compare(a: list[tuple[str, dict]], b: list[tuple[str, dict]], section: str, row: str | None,
+            key: str) -> dict[str, Any] | str | None:
+    """The test of one metric between group `a` and group `b`: a dict of statistics (with 'label'), the reason it
+    cannot be made, or None where neither side has the metric.
+
+    Two single checkpoints: the paired t over the replications both have a number for (the same seeds), "between
+    checkpoints". Two groups of 2+ runs: Welch's t over the runs' figures (each run's mean), n = runs.
+    """
+    from jaxstyle.evaluation import statistics
+    if len(a) == 1 and len(b) == 1:
+        ea, eb = _entry(a[0][1], section, row, key), _entry(b[0][1], section, row, key)
+        if ea is None and eb is None:
+            return None
+        va, vb = (ea or {}).get("values", []), (eb or {}).get("values", [])
+        shared = [(x, y) for x, y in zip(va, vb) if x is not None and y is not None]
+        if len(shared) < 2:
+            return f"n/a (a paired test needs 2+ replications with a value on both sides; {len(shared)})"
+        out = statistics.paired([x for x, _ in shared], [y for _, y in shared])
+        return {**out, "label": f"paired t, between checkpoints ({len(shared)} shared replications)"}
+    if len(a) < 2 or len(b) < 2:
+        return (f"n/a ({len(a)} against {len(b)} runs: compare groups of 2+ training runs, or two single "
+                "checkpoints)")
+    sa, sb = run_means(a, section, row, key), run_means(b, section, row, key)
+    if sa is None and sb is None:
+        return None
+    va, vb = [[v for v in (s or {}).get("values", []) if v is not None] for s in (sa, sb)]
+    if len(va) < 2 or len(vb) < 2:
+        return f"n/a (Welch's t over runs needs 2+ runs with a value on each side; {len(va)} and {len(vb)})"
+    return {**statistics.welch(va, vb), "label": f"Welch's t over training runs ({len(va)} and {len(vb)} runs)"}
+
+
+SCOPE_CHECKPOINTS = ("Between checkpoints: the samples are the evaluation replications of two trained checkpoints "
+                     "on the same seeds (the same windows, pairs and references), paired; p says these two "
+                     "checkpoints differ, not their configs: the spread between training runs of one config with "
+                     "other seeds can be larger. Compare groups of runs (eval.py --ckpt A1,A2,A3 --compare "
+                     "B1,B2,B3) for a claim about configs.")
+SCOPE_RUNS = ("Between configs: one value per training run (its mean over the replications), Welch's t over the "
+              "runs, n = the runs of each group.")
+
+
+def comparison_tables(base_name: str, base: list[tuple[str, dict]], others: list[tuple[str, list[tuple[str, dict]]]],
+                      markdown: bool = False, alpha: float = 0.05) -> str:
+    """Paper Tables 3-4 (the tests of every metric of every compared reading against each other group, one family
+    corrected by Holm-Bonferroni, with Cohen's d) and Table 5 (CRA/SRA per run)."""
+    from jaxstyle.evaluation.statistics import holm
+    rows, tests = [], []
+    for section, row, reading in COMPARED:
+        for key, title, pct in _columns(section):
+            for name, group in others:
+                test = compare(base, group, section, row, key)
+                if test is None:
                     continue
-                va, vb = finite_values(a), finite_values(b)
-                if len(va) < 2 or len(vb) < 2:
-                    why = f"n/a (a t-test needs 2+ values on each side; {len(va)} and {len(vb)})"
-                    rows.append([title, name, cell(a, pct), cell(b, pct), why, "-", "-", "-", "-"])
-                    continue
-                w = welch(va, vb, comparisons=m)
-                rows.append([title, name, cell(a, pct), cell(b, pct), f"{w['t']:.3f}", f"{w['df']:.1f}",
-                             repr(w["p"]), f"{w['cohens_d']:.3f}", "yes" if w["significant"] else "no"])
-    title = (f"Tables 3-4 - {base_name} against {m} other checkpoint(s): two-sided Welch's t-test, "
-             f"Bonferroni threshold 0.05/{m}")
-    t5 = [(name, (res.get("transfer") or {}).get("model") or {}) for name, res in [(base_name, base)] + others]
-    real = (base.get("transfer") or {}).get("real")
+                per_run = len(base) > 1 or len(group) > 1
+                ours = cell(_side(base, section, row, key), pct, per_run)
+                theirs = cell(_side(group, section, row, key), pct, per_run)
+                rows.append([title, reading, name, ours, theirs, test])
+                if isinstance(test, dict):
+                    tests.append(test)
+    adjusted, rejected = holm([t["p"] for t in tests], alpha)
+    for t, p_adj, rej in zip(tests, adjusted, rejected):
+        t["holm_p"], t["significant"] = p_adj, rej
+    body = [r[:5] + _test_cells(r[5]) for r in rows]
+    header = ["metric", "reading", "vs", "ours", "theirs", "test", "t", "df", "p (unrounded)", "Holm p",
+              "Cohen's d", f"Holm p <= {alpha:g}"]
+    kinds = {"paired" if isinstance(r[5], dict) and r[5]["test"] == "paired" else "welch"
+             for r in rows if isinstance(r[5], dict)}
+    note = " ".join([SCOPE_CHECKPOINTS] * ("paired" in kinds) + [SCOPE_RUNS] * ("welch" in kinds))
+    title = (f"Tables 3-4 - {base_name} ({_group_size(base)}) against {len(others)} other(s): two-sided tests, "
+             f"Holm-Bonferroni over all {len(tests)} tests of this report (every metric x reading x comparison) "
+             f"at {alpha:g}; Cohen's d with the df-weighted pooled SD")
+    t5 = [(name, (res.get("transfer") or {}).get("model") or {}) for name, res in base]
+    t5 += [(run, (res.get("transfer") or {}).get("model") or {}) for _, group in others for run, res in group]
+    real = (base[0][1].get("transfer") or {}).get("real")
     if real:
         t5 = [("Real", real)] + t5
-    return "\n\n".join([_grid(title, header, rows, markdown, SCOPE),
+    return "\n\n".join([_grid(title, header, body, markdown, note),
                         _table("Table 5 layout - CRA and SRA per checkpoint", TRANSFER_COLUMNS[:2], t5, markdown)])
+
+
+def _side(group: list[tuple[str, dict]], section: str, row: str | None, key: str) -> dict | None:
+    return _entry(group[0][1], section, row, key) if len(group) == 1 else run_means(group, section, row, key)
+
+
+def _group_size(group: list[tuple[str, dict]]) -> str:
+    return "1 checkpoint" if len(group) == 1 else f"{len(group)} runs"
+
+
+def _test_cells(test: dict[str, Any] | str) -> list[str]:
+    if isinstance(test, str):
+        return [test] + ["-"] * 6
+    return [test["label"], f"{test['t']:.3f}", f"{test['df']:.1f}", repr(test["p"]), repr(test["holm_p"]),
+            f"{test['cohens_d']:.3f}", "yes" if test["significant"] else "no"]
 
 
 # ----------------------------------------------------------------------------
@@ -203,24 +331,33 @@ def markdown_report(results: dict[str, Any], images: dict[str, str]) -> str:
         lines.append(f"- `{name}`: validation accuracy {100 * e['val_accuracy']:.1f} % "
                      f"(training {100 * e['train_accuracy']:.1f} %), {e['dir']}")
     lines += ["", tables(results, markdown=True), "",
-              "The ± is 1.96·σ/√n with σ the standard deviation over replications (Action2Motion). "
-              "ACTOR's tables print 1.96·variance instead; both are in metrics.json "
+              "The ± is 1.96·σ/√n with σ the population standard deviation (ddof 0) over the n replications "
+              "(Action2Motion's formula). ACTOR's tables print 1.96·variance instead; both are in metrics.json "
               "(`ci95`, `actor_1.96var`).", ""]
     for key, caption in (("replications", "Per-replication values"), ("confusion_cra", "CRA confusion matrix"),
                          ("confusion_sra", "SRA confusion matrix"), ("examples", "Stylized motions")):
         if key in images:
             lines += [f"## {caption}", "", f"![{caption}]({images[key]})", ""]
     lines += ["## Protocol", "",
-              "Generation: per replication, GT1 and GT2 are two independent draws of "
-              f"{results.get('generation_samples', '?')} training windows; one motion is "
-              "generated per GT1 window (same action and length) and stylized with a random training window "
-              "of the same style. FID, Diversity (200 pairs) and Multimodality (20 pairs per action) use the "
-              "GRU classifier's 30-d features; Accuracy its predictions; the real row's FID is FID(GT1, GT2).",
+              "Generation, in two readings per replication. On training windows (the field's convention, as "
+              "Action2Motion; the evaluators were trained on these windows): GT1 and GT2 are two disjoint random "
+              f"halves of {results.get('generation_samples', '?')} training windows each; one motion is generated "
+              "per GT1 window (same action and length) and stylized with a random training window of the same "
+              "style. Held out: the same on the validation split, GT1 and GT2 "
+              f"{results.get('generation_samples_heldout', '?')} validation windows each and the style references "
+              "from validation. FID, KID, Diversity (200 pairs) and Multimodality (20 pairs per action) use the GRU "
+              "classifier's 30-d features; Accuracy its predictions; the real rows' FID and KID are GT1's against "
+              "GT2.",
               "",
               "Style transfer: per replication, up to "
               f"{results['transfer_contents']} validation windows as content, each with a validation "
-              "reference of every style; CRA and SRA from the ST-GCN classifiers; FMD is the FID of the action "
-              "ST-GCN's features against the real validation windows. FID and FMD are n/a, with the reason, where "
-              "a side has no more samples than feature dimensions (a singular covariance); a replication whose "
-              "square root is not real within the tolerance counts as failed.", ""]
+              "reference of every style; CRA and SRA from the ST-GCN classifiers; FMD and KID of the action "
+              "ST-GCN's features against the real validation contents (the real row: one random half of the "
+              "contents against the other). The foot-skate ratio is the GMD evaluation code's "
+              "(`jaxstyle/contacts.py`: the share of steps on which a toe below 0.05 m moves faster than 0.5 m/s, "
+              "in body heights), of the results, the contents and the references. FID and FMD are n/a, with the "
+              "reason, where a side has no more samples than feature dimensions (a singular covariance); a "
+              "replication whose square root is not real within the tolerance counts as failed. KID (the unbiased "
+              "MMD² with the kernel (x·y/d + 1)³, Bińkowski et al. 2018) has no small-sample bias, so it is given "
+              "where FID and FMD are n/a; a single estimate can be negative.", ""]
     return "\n".join(lines)

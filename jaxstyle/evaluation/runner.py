@@ -79,7 +79,8 @@ def evaluate(ckpt: str | pathlib.Path, cfg, cache_dir: str | None = None, data_d
         "synthetic": ds.spec.dataset == "synthetic", "replications": n, "height": ds.height,
         "train_windows": int(len(ds.train_indices)), "val_windows": int(len(ds.val_indices)),
         "transfer_contents": int(cfg.transfer_contents), "strength": protocol.strength(cfg),
-        "generation_samples": protocol.generation_sample_count(ds, cfg),
+        "protocol": protocol.VERSION, "generation_samples": protocol.generation_sample_count(ds, cfg),
+        "generation_samples_heldout": protocol.generation_sample_count(ds, cfg, ds.val_indices),
         "eval_settings": eval_settings_key(cfg),
         "styles": list(ds.styles), "actions": list(ds.actions),
         "evaluators": {name: {"val_accuracy": e.meta["val_accuracy"], "train_accuracy": e.meta["train_accuracy"],
@@ -164,7 +165,8 @@ def _examples(ctx: protocol.Context, path: pathlib.Path, count: int) -> None:
 
 
 def load_or_evaluate(ckpt: str | pathlib.Path, cfg, reuse: bool = True, **kwargs) -> dict[str, Any]:
-    """The checkpoint's metrics.json when it is for the same step and settings, else a fresh evaluation."""
+    """The checkpoint's metrics.json when it is for the same step, settings and protocol version, else a fresh
+    evaluation."""
     path = pathlib.Path(ckpt) / "metrics.json"
     if reuse and path.is_file():
         try:
@@ -174,7 +176,7 @@ def load_or_evaluate(ckpt: str | pathlib.Path, cfg, reuse: bool = True, **kwargs
             rows_missing = (protocol.has_named_row(run) and previous.get("transfer")
                             and "named" not in previous["transfer"])
             if (previous.get("eval_settings") == eval_settings_key(cfg) and previous.get("step") == run.step
-                    and not rows_missing):
+                    and previous.get("protocol") == protocol.VERSION and not rows_missing):
                 logging.info("%s: using its metrics.json (step %d, same settings)", ckpt, run.step)
                 return previous
         except (json.JSONDecodeError, RunError, KeyError):
