@@ -286,6 +286,34 @@ def test_synthetic_gaits_travel_where_they_face_on_planted_feet(action):
         assert abs(off) < (15 if action == "run" else 5), (action, seed, off)
 
 
+@pytest.mark.parametrize("action", ["run", "walk", "jump"])
+def test_synthetic_motion_turns_with_the_heading_flight_included(action):
+    """A content rendered at another heading is the same motion turned about y (about its start), so where a run
+    flies does not depend on the heading (version 2 set the flight's pace along the world's z axis)."""
+    import dataclasses
+    assert synthetic.VERSION == 3
+    base = synthetic.sample_content(action, 4)
+    shapes = []
+    for heading in (0.0, 1.1, -2.5, 3.0):
+        c = dataclasses.replace(base, heading=heading)
+        pos = bvh.world_positions(synthetic.render(c, "neutral", 1.0))
+        pos[..., 0] -= c.start[0]
+        pos[..., 2] -= c.start[1]
+        cos, sin = np.cos(-heading), np.sin(-heading)  # turn back by the heading
+        x, z = pos[..., 0].copy(), pos[..., 2].copy()
+        pos[..., 0], pos[..., 2] = cos * x + sin * z, -sin * x + cos * z
+        shapes.append(pos)
+    for other in shapes[1:]:
+        np.testing.assert_allclose(other, shapes[0], atol=1e-9)
+    if action == "run":  # and the flight goes along the facing (+z before the heading)
+        j = synthetic.J
+        feet = shapes[0][:, [j["LeftFoot"], j["LeftToeBase"], j["RightFoot"], j["RightToeBase"]], 1].min(axis=1)
+        airborne = (feet[1:] > feet.min() + 0.3) & (feet[:-1] > feet.min() + 0.3)
+        assert airborne.sum() > 3
+        flight = np.diff(shapes[0][:, 0, ::2], axis=0)[airborne].sum(axis=0)
+        assert abs(np.degrees(np.arctan2(flight[0], flight[1]))) < 3 and flight[1] > 0
+
+
 def test_synthetic_classes_are_not_separable_by_one_number(small_synthetic):
     ds = small_synthetic
     tr, va = ds.train_indices, ds.val_indices

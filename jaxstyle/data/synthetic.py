@@ -20,7 +20,10 @@ from jaxstyle.data.labels import ACTIONS, STYLES
 # 2: the stance foot's steps are taken in the heading-free frame (version 1 turned them by the heading
 # twice, so a walk travelled at its heading's angle off its facing and its stance foot slid); a run is in
 # the air while its legs are split, not at mid-stance, and keeps its pace there.
-VERSION = 2
+# 3: the root is solved in the content's own frame (the body facing +z) and its path turned by the heading once,
+# so a run's flight keeps its pace along its facing (version 2 set the flight's pace along the world's z axis
+# before turning the steps back, which sent it off by an angle that depended on the heading).
+VERSION = 3
 
 NAMES = skeleton.SOURCE_NAMES
 PARENTS = skeleton.SOURCE_PARENTS
@@ -369,7 +372,11 @@ _FEET = (J["LeftFoot"], J["LeftToeBase"], J["RightFoot"], J["RightToeBase"])
 
 
 def _solve_root(rot: np.ndarray, offsets: np.ndarray, pose: _Pose, c: Content, fps: float) -> np.ndarray:
-    """Root positions [F, 3]: the stance foot stays planted, the lowest foot touches the ground."""
+    """Root positions [F, 3]: the stance foot stays planted, the lowest foot touches the ground.
+
+    `rot`: the local rotations without the heading, so the path is solved in the content's own frame (facing +z)
+    and turned by the heading once, at the end.
+    """
     f = rot.shape[0]
     lpos = np.broadcast_to(offsets, (f,) + offsets.shape).copy()
     lpos[:, 0] = 0.0
@@ -386,11 +393,7 @@ def _solve_root(rot: np.ndarray, offsets: np.ndarray, pose: _Pose, c: Content, f
     if c.action == "jump":
         step[airborne] = 0.0  # no push-off from a foot in the air; the jump's travel curve moves it
     elif airborne.any() and not airborne.all():
-        step[airborne] = [0.0, 0.0, step[~airborne, 2].mean()]  # a run's flight keeps the pace of its stances
-    # `rot` holds the heading, so the steps are in world axes; the heading is applied to the path below,
-    # so turn them back to the content's own frame first.
-    step[:, 0], step[:, 2] = (np.cos(c.heading) * step[:, 0] - np.sin(c.heading) * step[:, 2],
-                              np.sin(c.heading) * step[:, 0] + np.cos(c.heading) * step[:, 2])
+        step[airborne] = [0.0, 0.0, step[~airborne, 2].mean()]  # a run's flight keeps its stances' pace ahead
     root = np.cumsum(step, axis=0)
     root[:, 2] += pose["travel"]
     root[:, 1] = -np.minimum(left_low, right_low) + pose["bob"] + pose["flight"]
@@ -410,10 +413,10 @@ def render(content: Content, style: str, intensity: float = 1.0, fps: float = 60
     st = _blend(STYLE_PARAMS[style], intensity)
     pose, _ = _animate(content, st, fps)
     rot = _joint_rotations(pose)
-    heading = quat.from_axis_angle(np.array([0.0, 1.0, 0.0]), np.full(pose.f, content.heading))
-    rot[:, 0] = quat.mul(heading, rot[:, 0])
     offsets = rest_offsets(content.scale, *content.proportions)
     root = _solve_root(rot, offsets, pose, content, fps)
+    heading = quat.from_axis_angle(np.array([0.0, 1.0, 0.0]), np.full(pose.f, content.heading))
+    rot[:, 0] = quat.mul(heading, rot[:, 0])
     return motion_from_rotations(rot, root, offsets, 1.0 / fps)
 
 
