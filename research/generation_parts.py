@@ -73,8 +73,7 @@ def measure(ckpt: str, replications: int, prior: str) -> dict[str, np.ndarray]:
     for r in range(replications):
         rng, key = np.random.default_rng(r), jax.random.key(r)
         n = protocol.generation_sample_count(ds, cfg)
-        gt1 = rng.permutation(ds.train_indices)[:n]
-        rng.permutation(ds.train_indices)  # GT2's draw, so that the references are the protocol's
+        gt1 = rng.permutation(ds.train_indices)[:n]  # (GT2 is the next n of the same permutation)
         generated, stylized = protocol.generated_motions(ctx, gt1, rng, key)
         f1, _ = ctx.predict("gru_action", ctx.motion(gt1), ds.lengths[gt1], jax.random.fold_in(key, 1))
         # Real windows of the same action in another style, restyled into gt1's style with its own reference.

@@ -814,6 +814,74 @@ def test_a_prototype_run_also_gets_the_style_named_row(evaluated, tiny_run, tmp_
         assert again["transfer"]["named"][metric] == results["transfer"]["named"][metric]
 
 
+def test_table_1_reads_training_windows_and_held_out_validation_windows_in_disjoint_halves(evaluated, tiny_run,
+                                                                                           monkeypatch):
+    workdir, cache = tiny_run
+    _, folder = evaluated
+    run = inference.load_run(workdir)
+    ds = inference.load_dataset(run, str(cache))
+    cfg = _tiny_eval_config()
+    ctx = protocol.Context(run, ds, evaluators.get_evaluators(ds, cfg, folder, False), cfg)
+    motions, codes = [], []
+    motion, style_codes = protocol.Context.motion, protocol.Context.style_codes
+    monkeypatch.setattr(protocol.Context, "motion", lambda self, i: motions.append(np.asarray(i)) or motion(self, i))
+    monkeypatch.setattr(protocol.Context, "style_codes",
+                        lambda self, i: codes.append(np.asarray(i)) or style_codes(self, i))
+    rows = protocol.generation_replication(ctx, 0)
+    assert list(rows) == ["real", "model", "real_heldout", "model_heldout"]
+    assert [len(c) for c in codes] == [protocol.generation_sample_count(ds, cfg),
+                                       protocol.generation_sample_count(ds, cfg, ds.val_indices)]
+    for pool, refs in ((ds.train_indices, codes[0]), (ds.val_indices, codes[1])):
+        n = len(refs)
+        assert n == min(cfg.generation_samples, len(pool) // 2) >= 2
+        # GT1 (the windows whose styles the references take) and GT2: the two real sets scored, disjoint halves
+        k = next(k for k, m in enumerate(motions) if len(m) == n and set(m) <= set(pool)
+                 and np.array_equal(ds.style[m], ds.style[refs]))
+        gt1, gt2 = motions[k], motions[k + 1]
+        assert set(gt1) | set(gt2) <= set(pool) and not set(gt1) & set(gt2) and len(set(gt2)) == n
+        assert set(refs) <= set(pool)  # the held-out reading's references are validation windows too
+    for row in rows.values():
+        assert sorted(row) == ["accuracy", "diversity", "fid", "kid", "multimodality", "sra"]
+
+
+def test_table_2s_real_distance_is_one_half_of_the_contents_against_the_other(evaluated, tiny_run):
+    workdir, cache = tiny_run
+    _, folder = evaluated
+    run = inference.load_run(workdir)
+    ds = inference.load_dataset(run, str(cache))
+    cfg = _tiny_eval_config()
+    ctx = protocol.Context(run, ds, evaluators.get_evaluators(ds, cfg, folder, False), cfg)
+    rows, _ = protocol.transfer_replication(ctx, 0)
+    rng = np.random.default_rng(1000)  # the replication's draws, in its order
+    content, ref, _ = protocol.transfer_pairs(ds, rng, cfg.transfer_contents)
+    unique = np.unique(content)
+    half, h = rng.permutation(len(unique)), len(unique) // 2
+    features, _ = ctx.predict_windows("stgcn_action", unique, jax.random.key(1000))
+    assert rows["real"]["kid"] == pytest.approx(metrics.kid(features[half[:h]], features[half[h:2 * h]]))
+    assert rows["model"]["kid"] != rows["real"]["kid"]
+
+    def ratio(windows):
+        return contacts.skating_ratio(ds.windows[windows], ds.spec.fps, ds.height, ds.lengths[windows]).mean()
+
+    assert rows["real"]["skate_ratio"] == pytest.approx(ratio(unique))
+    assert rows["no_transfer"]["skate_ratio"] == pytest.approx(ratio(content))
+    assert rows["references"] == {"skate_ratio": pytest.approx(ratio(ref))}
+
+
+def test_a_metrics_json_of_another_protocol_version_is_computed_again(evaluated, tiny_run, monkeypatch, tmp_path):
+    workdir, cache = tiny_run
+    _, folder = evaluated
+    kwargs = dict(cache_dir=str(cache), evaluators_dir=str(folder), progress=False)
+    saved = json.loads((workdir / "metrics.json").read_text())
+    assert saved["protocol"] == protocol.VERSION
+    monkeypatch.setattr(runner, "evaluate", lambda *a, **k: "computed again")
+    cfg = _tiny_eval_config()
+    assert runner.load_or_evaluate(workdir, cfg, **kwargs)["protocol"] == protocol.VERSION  # current: reused
+    copy = copy_run(workdir, tmp_path)
+    (copy / "metrics.json").write_text(json.dumps({**saved, "protocol": protocol.VERSION - 1}))
+    assert runner.load_or_evaluate(copy, cfg, **kwargs) == "computed again"
+
+
 def test_the_default_strength_and_weights_keep_the_settings_key_of_earlier_metrics():
     cfg = eval_config_lib.eval_config()
     before = json.loads(cfg.to_json_best_effort())
