@@ -252,10 +252,12 @@ def test_comparison_of_groups_is_welch_over_the_runs_means_with_holm_over_the_fa
     assert "3 training runs, each the mean of its 5 replications" in report.tables(grouped)
 
 
-def test_a_group_against_a_single_run_is_no_test():
+def test_a_group_against_a_single_run_and_checkpoints_of_other_splits_are_no_test():
     a = [(f"a{k}", _fake_run(k)) for k in range(3)]
     out = report.compare(a, a[:1], "transfer", "model", "sra")
     assert out.startswith("n/a (3 against 1 runs")
+    other_split = [("b", {**_fake_run(5), "dataset_key": "another"})]
+    assert report.compare(a[:1], other_split, "transfer", "model", "sra").startswith("n/a (evaluated on other data")
 
 
 @pytest.mark.parametrize("seed", range(4))
@@ -460,8 +462,9 @@ def test_frechet_distances_without_enough_samples_are_unavailable_everywhere(eva
         else:
             assert gen[row]["fid"]["n"] == 2
         assert gen[row]["kid"]["n"] == 2, row  # KID is given at any size of 2+
-    for row in ("real", "no_transfer", "model"):
+    for row in ("real", "model"):
         assert saved["transfer"][row]["kid"]["n"] == 2, row
+    assert saved["transfer"]["no_transfer"]["kid"]["unavailable"] == protocol.SELF_KID.reason
 
 
 def test_metrics_record_the_evaluator_definition(evaluated, tiny_run):
@@ -627,8 +630,9 @@ def test_train_py_then_eval_py_compare_reuse_and_fresh(evaluated, tiny_run, tmp_
     assert "**Tables 3-4" in markdown.read_text() and "| Ours |" in markdown.read_text()
     mixed = _eval_py("--ckpt", f"{other},{base}", "--compare", base, *flags)
     assert mixed.returncode != 0 and "Traceback" not in mixed.stderr
-    assert mixed.stderr.strip().splitlines()[-1] == (f"error: --ckpt names 2 run(s) and --compare {base} 1: compare "
-                                                     "groups of 2+ training runs with each other, or single checkpoints")
+    assert mixed.stderr.strip().splitlines()[-1] == (
+        f"error: --ckpt names 2 run(s) and --compare {base} 1: compare groups of 2+ training runs with each "
+        "other, or single checkpoints")
 
 
 def test_eval_py_on_a_folder_without_a_checkpoint(tmp_path):

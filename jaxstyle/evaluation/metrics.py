@@ -9,7 +9,8 @@ with the cubic polynomial kernel k(x, y) = (x.y / d + 1)^3 on the same d-dimensi
 mean of k(a_i, a_j) over i != j + mean of k(b_i, b_j) over i != j - 2 mean of k(a_i, b_j) over all i, j.
 Unlike FID it has no bias at small N (its expectation is the population MMD^2, 0 for one distribution; a single
 estimate can be negative), so it is given where FID cannot be estimated. Binkowski et al. average it over random
-subsets of 1000 samples; our sets are smaller, and it is computed once on each replication's whole sets.
+subsets of 1000 samples; our sets are smaller, and it is computed once on each replication's whole sets. Its
+scale follows the features' (the kernel cubes their scaled dot products), so it compares within one evaluator set.
 """
 
 from __future__ import annotations

@@ -20,7 +20,8 @@ KID of the action ST-GCN's features of the results against the real validation c
 reason, when there are no more distinct contents than feature dimensions); the foot-skate ratio is GMD's
 (``contacts.skating_ratio``), of the results, the contents and the references. The real row scores the content
 windows themselves, its FMD and KID one random half of them against the other; the "no transfer" row returns the
-content unchanged (its SRA is what a stylizer that ignores the reference gets).
+content unchanged (its SRA is what a stylizer that ignores the reference gets; its FMD is the contents' against
+themselves, 0 wherever it can be estimated, and its KID n/a).
 
 On the synthetic data, ground truth: the same content rendered in the target style is known, so the mean per-joint
 position error of a transfer to it is reported next to the error of doing nothing.
@@ -44,6 +45,10 @@ from jaxstyle.inference import Run, check_strength, strengthened
 # 2: Table 1 read on training and held-out validation windows, GT1 and GT2 disjoint; KID; Table 2's real distance
 # between two halves of the contents; the foot-skate ratio.
 VERSION = 2
+
+# The no-transfer row's KID: its results are the contents themselves, and the unbiased estimate of one sample
+# against itself is no distance (the cross term holds every k(x, x)); the real row gives the floor.
+SELF_KID = metrics.Unavailable("the contents against themselves; see the real row")
 
 # Bytes of per-window results an evaluation keeps (``Context.per_window``); past it, new results
 # are computed and used but not kept.
@@ -267,7 +272,7 @@ def transfer_replication(ctx: Context, r: int) -> tuple[dict[str, dict[str, floa
             "skate_ratio": float(skate.mean())}
     identity = {"cra": metrics.accuracy(lg_real_act[same], ds.action[content]),
                 "sra": metrics.accuracy(lg_real_sty[same], target),
-                "fmd": metrics.frechet_or_unavailable(f_real, f_real[same]), "kid": metrics.kid(f_real, f_real[same]),
+                "fmd": metrics.frechet_or_unavailable(f_real, f_real[same]), "kid": SELF_KID,
                 "skate_ratio": float(skate[same].mean())}
     references = {"skate_ratio": float(window_skating_ratios(ctx, ref).mean())}
     preds = {"cra_true": ds.action[content], "cra_pred": lg_act.argmax(-1),

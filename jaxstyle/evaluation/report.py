@@ -147,10 +147,14 @@ def group_results(runs: list[tuple[str, dict]]) -> dict[str, Any]:
     out = {k: first[k] for k in ("synthetic", "height", "strength", "replications") if k in first}
     out["runs"] = [name for name, _ in runs]
     for section in ("generation", "transfer"):
-        rows = {row for _, res in runs for row in (res.get(section) or {})}
-        out[section] = {row: {key: s for key in {k for _, res in runs for k in ((res.get(section) or {}).get(row) or {})}
-                              if (s := run_means(runs, section, row, key))} for row in sorted(rows)} or None
-    keys = {k for _, res in runs for k in (res.get("ground_truth") or {})}
+        blocks = [res.get(section) or {} for _, res in runs]
+        rows = sorted({row for block in blocks for row in block})
+        grouped = {}
+        for row in rows:
+            keys = sorted({key for block in blocks for key in block.get(row) or {}})
+            grouped[row] = {key: run_means(runs, section, row, key) for key in keys}
+        out[section] = grouped or None
+    keys = sorted({key for _, res in runs for key in res.get("ground_truth") or {}})
     out["ground_truth"] = {key: run_means(runs, "ground_truth", None, key) for key in keys} or None
     return out
 
@@ -168,14 +172,16 @@ def compare(a: list[tuple[str, dict]], b: list[tuple[str, dict]], section: str, 
     """The test of one metric between group `a` and group `b`: a dict of statistics (with 'label'), the reason it
     cannot be made, or None where neither side has the metric.
 
-    Two single checkpoints: the paired t over the replications both have a number for (the same seeds), "between
-    checkpoints". Two groups of 2+ runs: Welch's t over the runs' figures (each run's mean), n = runs.
+    Two single checkpoints of one dataset and split: the paired t over the replications both have a number for (the
+    same seeds draw the same windows), "between checkpoints". Two groups of 2+ runs: Welch's t over the runs' figures (each run's mean), n = runs.
     """
     from jaxstyle.evaluation import statistics
     if len(a) == 1 and len(b) == 1:
         ea, eb = _entry(a[0][1], section, row, key), _entry(b[0][1], section, row, key)
         if ea is None and eb is None:
             return None
+        if a[0][1].get("dataset_key") != b[0][1].get("dataset_key"):
+            return "n/a (evaluated on other data or splits: their replications draw other windows, no pairs)"
         va, vb = (ea or {}).get("values", []), (eb or {}).get("values", [])
         shared = [(x, y) for x, y in zip(va, vb) if x is not None and y is not None]
         if len(shared) < 2:
