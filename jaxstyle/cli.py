@@ -241,7 +241,7 @@ def _view(args) -> None:
 
 
 def _stylize(args) -> None:
-    from jaxstyle import contacts, inference, transfer
+    from jaxstyle import inference, transfer
     out = pathlib.Path(args.out)
     if out.suffix.lower() != ".bvh":
         raise _UsageError(f"--out {out}: give a file name ending in .bvh (the .npy and renders go beside it)")
@@ -276,24 +276,7 @@ def _stylize(args) -> None:
             written += [out.parent / pathlib.Path(n).name for n in names]
         if args.view or _long_render(args, content.motion.num_frames * content.motion.frame_time):
             written.append(_stylize_view(args, tmp / out.name, out))
-    mean, worst = _fit(reached, restyled.targets, restyled.height)
-    print(f"IK on the content's skeleton: the written BVH is off its targets by {100 * mean:.2f} % of the "
-          f"skeleton's height on average, {100 * worst:.2f} % at most")
-    if not args.no_plant:
-        mean, worst = _fit(reached, positions, restyled.height)
-        print(f"with the content's planted feet held still it is off the raw prediction by {100 * mean:.2f} % on "
-              f"average, {100 * worst:.2f} % at most")
-    skate = [100 * contacts.skate(p, restyled.contact, content.fps) / restyled.height
-             for p in (content.positions, positions, reached)]
-    print(f"foot skate (mean horizontal speed of a foot joint while the content's foot is planted, % of the "
-          f"height per second): content {_figure(skate[0])}, prediction {_figure(skate[1])}, "
-          f"written BVH {_figure(skate[2])}")
-    floor = float(content.positions[:, contacts.FOOT, 1].min())  # the content's ground, as the datasets place it
-    ratio = [contacts.skating_ratio(p, content.fps, restyled.height, floor=floor)
-             for p in (content.positions, positions, reached)]
-    print(f"foot-skate ratio (GMD's, as SMooDi and StyleMotif report it: the share of steps on which a toe below "
-          f"{100 * contacts.RATIO_HEIGHT:.2f} % of the height moves faster than {100 * contacts.RATIO_SPEED:.1f} % of "
-          f"the height per second): content {ratio[0]:.3f}, prediction {ratio[1]:.3f}, written BVH {ratio[2]:.3f}")
+    _print_fit(content, positions, restyled, reached, planted=not args.no_plant)
     for path in written:
         print(f"wrote {path}")
 
@@ -336,6 +319,29 @@ def _adapt(args) -> None:
     print(f"reconstruction error of the clips' windows: {code.fit[0]:.4f} with the code read from them, "
           f"{code.fit[1]:.4f} fitted")
     print(f"wrote {args.out} ({os.path.getsize(args.out) / 1024:.1f} KB; use it as --style-file with this model)")
+
+
+def _print_fit(content, positions: np.ndarray, restyled, reached: np.ndarray, planted: bool) -> None:
+    """How far the written BVH is from what the IK was given, and how the feet of content, prediction and BVH
+    slide."""
+    from jaxstyle import contacts
+    mean, worst = _fit(reached, restyled.targets, restyled.height)
+    print(f"IK on the content's skeleton: the written BVH is off its targets by {100 * mean:.2f} % of the "
+          f"skeleton's height on average, {100 * worst:.2f} % at most")
+    if planted:
+        mean, worst = _fit(reached, positions, restyled.height)
+        print(f"with the content's planted feet held still it is off the raw prediction by {100 * mean:.2f} % on "
+              f"average, {100 * worst:.2f} % at most")
+    shown = (content.positions, positions, reached)
+    skate = [100 * contacts.skate(p, restyled.contact, content.fps) / restyled.height for p in shown]
+    print(f"foot skate (mean horizontal speed of a foot joint while the content's foot is planted, % of the "
+          f"height per second): content {_figure(skate[0])}, prediction {_figure(skate[1])}, "
+          f"written BVH {_figure(skate[2])}")
+    floor = float(content.positions[:, contacts.FOOT, 1].min())  # the content's ground, as the datasets place it
+    ratio = [contacts.skating_ratio(p, content.fps, restyled.height, floor=floor) for p in shown]
+    print(f"foot-skate ratio (GMD's, as SMooDi and StyleMotif report it: the share of steps on which a toe below "
+          f"{100 * contacts.RATIO_HEIGHT:.2f} % of the height moves faster than {100 * contacts.RATIO_SPEED:.1f} % of "
+          f"the height per second): content {ratio[0]:.3f}, prediction {ratio[1]:.3f}, written BVH {ratio[2]:.3f}")
 
 
 def _figure(value: float) -> str:
