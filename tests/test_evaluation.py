@@ -16,7 +16,7 @@ import scipy.stats
 
 from conftest import REPO, copy_run
 from jaxstyle.evaluation import config as eval_config_lib
-from jaxstyle.evaluation import evaluators, metrics, protocol, report, runner, statistics, stgcn
+from jaxstyle.evaluation import evaluators, independent, metrics, protocol, report, runner, statistics, stgcn
 from jaxstyle import contacts, inference, skeleton
 from jaxstyle.data import cache as cache_lib
 from jaxstyle.training.run_files import RunError
@@ -432,6 +432,16 @@ def test_evaluate_writes_metrics_and_report(evaluated, tiny_run):
     assert "FID" in report_text and "SRA" in report_text and "ST-GCN width 0.125" in report_text
     run = inference.load_run(workdir)
     ds = inference.load_dataset(run, str(cache))
+    # the independent check: every action with training windows, the judge's counts, the physical statistics
+    check = saved["independent"]
+    trained = [a for k, a in enumerate(ds.actions) if (ds.action[ds.train_indices] == k).any()]
+    assert list(check) == trained and "Independent check of generation" in report_text
+    for k, name in enumerate(ds.actions):
+        if name in check:
+            n_val = int((ds.action[ds.val_indices] == k).sum())
+            assert check[name]["real"]["n"] == n_val and 0 <= check[name]["real"]["recognised"] <= n_val
+            assert check[name]["generated"]["n"] == _tiny_eval_config().independent_samples
+            assert set(check[name]["physical"]["generated"]) == set(independent.PHYSICAL)
     for name in ("gru_action", "stgcn_action", "stgcn_style"):
         assert (folder / name / "meta.json").is_file()
         loaded = evaluators.load(name, folder, _tiny_eval_config())

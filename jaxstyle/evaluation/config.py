@@ -16,6 +16,7 @@ def eval_config() -> ml_collections.ConfigDict:
     c.strength = 1.0              # transfer strength (transfer.stylize's): 1 is the paper's protocol
     c.weights = "average"         # a run's running average of its weights (train.ema) where it kept one; "last": the step's own
     c.examples = 4                # stylized motions drawn in the report
+    c.independent_samples = 32    # generated motions per action for the independent check (protocol.independent_check)
     c.evaluators_dir = ""         # "" = <cache>/evaluators/<dataset>-<key>-<settings hash>
 
     c.gru = ml_collections.ConfigDict()

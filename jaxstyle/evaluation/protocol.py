@@ -37,14 +37,14 @@ import numpy as np
 
 from jaxstyle import batching, contacts
 from jaxstyle.data import MotionDataset
-from jaxstyle.evaluation import metrics
+from jaxstyle.evaluation import independent, metrics
 from jaxstyle.evaluation.evaluators import Evaluator
 from jaxstyle.inference import Run, check_strength, strengthened
 
 # The protocol's version, in metrics.json: a metrics.json of another version is computed again, not reused.
 # 2: Table 1 read on training and held-out validation windows, GT1 and GT2 disjoint; KID; Table 2's real distance
-# between two halves of the contents; the foot-skate ratio.
-VERSION = 2
+# between two halves of the contents; the foot-skate ratio. 3: the independent check of generation.
+VERSION = 3
 
 # The no-transfer row's KID: its results are the contents themselves, and the unbiased estimate of one sample
 # against itself is no distance (the cross term holds every k(x, x)); the real row gives the floor.
@@ -226,6 +226,47 @@ def _generation_reading(ctx: Context, pool: np.ndarray, rng: np.random.Generator
         model["sra"] = metrics.accuracy(lg_style, styles)
         real["sra"] = metrics.accuracy(lg_real, styles)
     return model, real
+
+
+def independent_check(ctx: Context) -> dict[str, Any]:
+    """Generation judged by what shares nothing with training or the evaluators (``evaluation.independent``).
+
+    A hand-feature judge fitted on the real training windows' actions names the action of the real validation
+    windows and of ``independent_samples`` generated motions per action (stylized, for a run with a stylizer, with
+    a training window of a random style as Table 1 does); beside it each action's physical statistics of the real
+    training windows and of those motions. Per action: {"real", "generated"}: {"recognised", "n"} and
+    {"physical": {"real", "generated"}: {statistic: mean}}.
+    """
+    run, ds = ctx.run, ctx.ds
+    rng = np.random.default_rng(0)
+    train, val = ds.train_indices, ds.val_indices
+    judge = independent.HandJudge(ds.windows[train], ds.mask[train], ds.action[train])
+    out = {}
+    for a, name in enumerate(ds.actions):
+        pool = train[ds.action[train] == a]
+        if not len(pool):
+            continue
+        real_val = val[ds.action[val] == a]
+        picks = rng.choice(pool, int(ctx.cfg.independent_samples))
+        generated, stylized = generated_motions(ctx, picks, rng, jax.random.fold_in(jax.random.key(0), a))
+        motion = ds.denormalize(generated if stylized is None else stylized)
+        mask = ds.mask[picks]
+        out[name] = {
+            "real": _recognised(judge, ds.windows[real_val], ds.mask[real_val], a),
+            "generated": _recognised(judge, motion, mask, a),
+            "physical": {"real": _physical_means(ds.windows[pool], ds.mask[pool], run.fps, ds.height),
+                         "generated": _physical_means(motion, mask, run.fps, ds.height)}}
+    return out
+
+
+def _recognised(judge: independent.HandJudge, windows: np.ndarray, mask: np.ndarray, action: int) -> dict[str, int]:
+    got = judge.predict(windows, mask) if len(windows) else np.zeros(0, int)
+    return {"recognised": int((got == action).sum()), "n": int(len(windows))}
+
+
+def _physical_means(windows: np.ndarray, mask: np.ndarray, fps: float, height: float) -> dict[str, float | None]:
+    stats = independent.physical(windows, mask, fps, height)
+    return {k: (float(np.nanmean(v)) if np.isfinite(v).any() else None) for k, v in stats.items()}
 
 
 def transfer_pairs(ds: MotionDataset, rng: np.random.Generator, max_contents: int):

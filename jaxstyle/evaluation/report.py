@@ -7,6 +7,8 @@ from typing import Any
 
 import numpy as np
 
+from jaxstyle.evaluation import independent
+
 # (key, column title, shown as percent)
 GENERATION_COLUMNS = (("fid", "FID (lower)", False), ("kid", "KID (lower)", False), ("accuracy", "Accuracy %", True),
                       ("diversity", "Diversity (->real)", False), ("multimodality", "Multimodality (->real)", False),
@@ -99,7 +101,33 @@ def tables(results: dict[str, Any], markdown: bool = False) -> str:
     gt = results.get("ground_truth")
     if gt:
         out.append(_ground_truth_table(results, gt, markdown, per_run))
+    if results.get("independent"):
+        out.append(independent_table(results["independent"], markdown))
     return "\n\n".join(out)
+
+
+INDEPENDENT_NOTE = ("A hand-feature nearest-class-mean judge fitted on the real training windows (no learned weights) "
+                    "names each motion's action; physical statistics (jaxstyle.evaluation.independent) of the real "
+                    "training windows / the generated motions, in body heights: lift = the lowest joint over the "
+                    "window's lowest point, skate = a planted foot's speed (/s), bounce = the root height's SD, "
+                    "speed = the root's (/s).")
+
+
+def independent_table(check: dict[str, Any], markdown: bool = False) -> str:
+    """The independent check of generation (``protocol.independent_check``), a row per action."""
+    header = ["action", "real val. recognised", "generated recognised"] + [
+        f"{k} real / gen." for k in independent.PHYSICAL]
+
+    def share(c):
+        return f"{c['recognised']}/{c['n']}" + (f" ({100 * c['recognised'] / c['n']:.0f} %)" if c["n"] else "")
+
+    def pair(a, b):
+        return " / ".join("n/a" if v is None else f"{v:.3f}" for v in (a, b))
+
+    body = [[name, share(row["real"]), share(row["generated"])]
+            + [pair(row["physical"]["real"][k], row["physical"]["generated"][k])
+               for k in independent.PHYSICAL] for name, row in check.items()]
+    return _grid("Independent check of generation", header, body, markdown, INDEPENDENT_NOTE)
 
 
 def _ground_truth_table(results: dict[str, Any], gt: dict[str, Any], markdown: bool, per_run: bool) -> str:

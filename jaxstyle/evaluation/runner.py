@@ -91,6 +91,7 @@ def evaluate(ckpt: str | pathlib.Path, cfg, cache_dir: str | None = None, data_d
         "generation": _collect(gen_reps) if gen_reps else None,
         "transfer": _collect(tr_reps) if tr_reps else None,
         "ground_truth": _summaries(gt_reps) if gt_reps else None,
+        "independent": protocol.independent_check(ctx) if run.has("generator") else None,
         "confusion": {k: v.tolist() for k, v in confusion.items()} if tr_reps else None,
         "seconds": {"evaluators": round(evaluator_seconds, 1), "protocol": round(time.perf_counter() - t1, 1),
                     "total": round(time.perf_counter() - start, 1)},
