@@ -1,8 +1,9 @@
-"""The command line for a trained run: ``jaxstyle stylize|generate`` (also ``python -m jaxstyle ...``).
+"""The command line for a trained run: ``jaxstyle stylize|generate|ik`` (also ``python -m jaxstyle ...``).
 
     jaxstyle stylize --content IN.bvh --style REF.bvh --out OUT.bvh [--ckpt runs/xia] [--render]
     jaxstyle stylize --content IN.bvh --style-label old --out OUT.bvh
     jaxstyle generate --action walk --style REF.bvh --n 4 --out DIR [--seconds S] [--ckpt runs/xia] [--render]
+    jaxstyle ik --positions X.npy --out X.bvh [--skeleton REF.bvh] [--fps N] [--map MAP.json]
 
 Without ``--ckpt`` the bundled model is used. Outputs (BVH on a file skeleton, the predicted positions as ``.npy``,
 renders) are staged and moved into place only when everything succeeded; bad input ends in one ``error:`` line.
@@ -30,7 +31,7 @@ DESCRIPTION = "Apply a trained jaxstyle run (or the bundled model) to BVH files.
 
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m jaxstyle", description=DESCRIPTION)
-    sub = p.add_subparsers(dest="command", required=True, metavar="{stylize,generate}")
+    sub = p.add_subparsers(dest="command", required=True, metavar="{stylize,generate,ik}")
 
     def common(q):
         q.add_argument("--ckpt", default=None,
@@ -49,7 +50,10 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--content", required=True, help="content BVH (any length, frame rate and mapped skeleton)")
     _style_source(s, required=True)
     s.add_argument("--out", required=True, help="output BVH path (the .npy and renders go beside it)")
-    s.add_argument("--content-map", default=None, help="JSON joint map for the content's skeleton")
+    s.add_argument("--content-map", default=None, help="JSON joint map for the content's skeleton "
+                   "(for a .npy of joint positions: {model joint: column})")
+    s.add_argument("--content-fps", type=float, default=None,
+                   help="frame rate of a .npy content (default: its sidecar JSON, else HumanML3D's 20)")
     s.add_argument("--strength", type=float, default=1.0,
                    help="how far to move from the content's own style (0) to the reference's (1, default); "
                         "above 1 exaggerates the difference")
@@ -67,7 +71,25 @@ def _parser() -> argparse.ArgumentParser:
                    help="length of each motion in seconds, chained from overlapping model windows "
                         "(default: one model window)")
     g.add_argument("--out", required=True, help="output directory")
+    _ik_parser(sub)
     return p
+
+
+def _ik_parser(sub) -> None:
+    k = sub.add_parser("ik", help="joint positions (.npy) to a BVH, on a fitted skeleton or on a reference's")
+    k.add_argument("--positions", required=True,
+                   help="a .npy of joint positions [frames, joints, 3]: HumanML3D's 22 SMPL joints, or any "
+                        "joints with --map")
+    k.add_argument("--out", required=True, help="output BVH path")
+    k.add_argument("--skeleton", default=None,
+                   help="a BVH whose skeleton to write on (default: a skeleton fitted to the positions' bones)")
+    k.add_argument("--skeleton-map", default=None, help="JSON joint map {model joint: file joint} for --skeleton")
+    k.add_argument("--map", default=None, help="JSON map {model joint: column} of the positions (default: HumanML3D)")
+    k.add_argument("--fps", type=float, default=None,
+                   help="frame rate of the positions (default: their sidecar JSON, else HumanML3D's 20)")
+    k.add_argument("--ik-steps", type=int, default=None,
+                   help="inverse-kinematics iterations after the closed-form fit "
+                        "(default: jaxstyle.transfer.IK_STEPS)")
 
 
 def _style_source(q, required: bool) -> None:
@@ -101,14 +123,17 @@ def _in_style(run, style) -> str:
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     logging.getLogger("absl").setLevel(logging.ERROR)  # orbax's read-only notices
-    from jaxstyle import compilation, transfer  # heavy imports after argument checks
+    from jaxstyle import compilation, positions, transfer  # heavy imports after argument checks
     compilation.use_persistent_cache()
     try:
         if args.command == "stylize":
             _stylize(args)
+        elif args.command == "ik":
+            _ik(args)
         else:
             _generate(args)
-    except (bvh.BVHError, retarget.MappingError, RunError, transfer.TransferError, _UsageError) as e:
+    except (bvh.BVHError, retarget.MappingError, RunError, transfer.TransferError, _UsageError,
+            positions.PositionsError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
     return 0
@@ -187,7 +212,7 @@ def _stylize(args) -> None:
         strength = inference.check_strength(args.strength)
     except ValueError as e:
         raise _UsageError(f"--{e}") from None
-    content = transfer.load_clip(args.content, _joint_map(args.content_map))
+    content = _content(args)
     style = _style(args)
     run = _load_run(args, ("stylizer",))
     print(f"{_describe(run)}: {content.path} ({content.motion.num_frames} frames, "
@@ -200,6 +225,8 @@ def _stylize(args) -> None:
         reached = _read_back(tmp / out.name, content.joints, content.points)
         np.save(tmp / (out.stem + ".npy"), positions.astype(np.float32))
         written = [out, out.with_suffix(".npy")]
+        if content.layout is not None:  # positions in, positions out: the content's joints, units and frame rate
+            written.append(_write_positions(tmp, out, content.layout))
         if args.render:
             from jaxstyle import render
             shown = [k for k in ("content", "reference", "result") if k in views]
@@ -218,6 +245,26 @@ def _stylize(args) -> None:
           f"written BVH {_figure(skate[2])}")
     for path in written:
         print(f"wrote {path}")
+
+
+def _content(args):
+    """The content clip of --content: a BVH, or joint positions (.npy) with --content-map / --content-fps."""
+    from jaxstyle import positions, transfer
+    if not args.content.lower().endswith(".npy"):
+        if args.content_fps is not None:
+            raise _UsageError(f"--content-fps: {args.content} is a BVH, which has its own frame rate")
+        return transfer.load_clip(args.content, _joint_map(args.content_map))
+    index_map = None if args.content_map is None else positions.load_index_map(args.content_map)
+    return transfer.load_positions_clip(args.content, index_map, args.content_fps, steps=_ik_steps(args))
+
+
+def _write_positions(tmp: pathlib.Path, out: pathlib.Path, layout) -> pathlib.Path:
+    """OUT.positions.npy beside OUT.bvh: the written BVH's joints as the content's positions (NaN in columns the
+    content's map left out)."""
+    from jaxstyle import positions
+    name = out.stem + ".positions.npy"
+    np.save(tmp / name, positions.from_motion(bvh.read(tmp / out.name), layout).astype(np.float32))
+    return out.parent / name
 
 
 def _figure(value: float) -> str:
@@ -287,6 +334,47 @@ def _generate(args) -> None:
           f"max {100 * worst:.2f} % of the skeleton's height")
     for path in written:
         print(f"wrote {path}")
+
+
+def _ik(args) -> None:
+    from jaxstyle import positions
+    out = pathlib.Path(args.out)
+    if out.suffix.lower() != ".bvh" or out.is_dir():
+        raise _UsageError(f"--out {out}: give a file name ending in .bvh")
+    steps = _ik_steps(args)
+    index_map = None if args.map is None else positions.load_index_map(args.map)
+    array, layout = positions.read(args.positions, index_map, args.fps)
+    what = "HumanML3D's 22 SMPL joints" if layout.kind == "humanml3d" else f"{len(layout.names)} mapped joints"
+    print(f"{args.positions}: {array.shape[0]} frames at {layout.fps:g} fps, {what}")
+    if args.skeleton is None:
+        motion = positions.to_motion(array, layout, steps=steps)
+        with _staging(out.parent) as tmp:
+            bvh.write(tmp / out.name, motion)
+            reached = positions.from_motion(bvh.read(tmp / out.name), layout)[:, list(layout.columns)]
+        targets, height, on = array[:, list(layout.columns)], positions.height(array, layout), "a fitted skeleton"
+    else:
+        reached, targets, height = _ik_on_skeleton(args, array, layout, steps, out)
+        on = f"the skeleton of {args.skeleton}"
+    mean, worst = _fit(reached, targets, height)
+    print(f"IK on {on}: the written BVH is off the positions by {100 * mean:.2f} % of the skeleton's height on "
+          f"average, {100 * worst:.2f} % at most")
+    print(f"wrote {out}")
+
+
+def _ik_on_skeleton(args, array, layout, steps, out):
+    """The positions' model joints IK-fitted on --skeleton's, scaled to its bone height; (reached, targets, height)
+    in the positions' units, over the model joints that the positions hold."""
+    from jaxstyle import positions, transfer
+    reference = transfer.load_clip(args.skeleton, _joint_map(args.skeleton_map))
+    targets = positions.model_positions(array, layout)
+    scale = reference.size / retarget.bone_height(targets)
+    motion = transfer.to_bvh(bvh.select_frames(reference.motion, slice(0, 1)), reference.joints, reference.points,
+                             targets * scale, layout.fps, steps=steps)
+    with _staging(out.parent) as tmp:
+        bvh.write(tmp / out.name, motion)
+        reached = _read_back(tmp / out.name, reference.joints, reference.points) / scale
+    held = positions.held(layout)
+    return reached[:, held], targets[:, held], positions.height(array, layout)
 
 
 if __name__ == "__main__":

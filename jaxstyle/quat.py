@@ -162,6 +162,18 @@ def to_euler(q: Array, order: str = "zyx") -> Array:
     return xp.stack([last, middle, first], axis=-1)
 
 
+def to_matrix(q: Array) -> Array:
+    """Rotation matrices [..., 3, 3] of unit quaternions [..., 4]: ``to_matrix(q) @ v == mul_vec(q, v)``."""
+    xp = _xp(q)
+    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    rows = [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+    ]
+    return xp.stack([xp.stack(row, axis=-1) for row in rows], axis=-2)
+
+
 def from_matrix(m: Array) -> Array:
     """Unit quaternions [..., 4] (w >= 0) of rotation matrices [..., 3, 3].
 

@@ -1,6 +1,7 @@
 """Mapping a BVH skeleton onto the 21-joint model skeleton by joint names.
 
-Built-in maps: CMU (Xia, the CMU database) and 100STYLE; else a user map {model joint: file joint}. A value
+Built-in maps: CMU (Xia, the CMU database), 100STYLE, Mixamo (names bare or with the ``mixamorig:`` / ``mixamorig1:``
+prefixes) and the SMPL skeleton fitted to HumanML3D positions (``positions``); else a user map {model joint: file joint}. A value
 ``"LeftWrist>end@0.27"`` means 27 % of the way from LeftWrist to its End Site, for skeletons whose hands or feet end
 in End Sites rather than joints.
 """
@@ -28,7 +29,27 @@ STYLE100_MAP: dict[str, str] = {
     "RightHandIndex1": "RightWrist>end@0.27",
 }
 CMU_MAP: dict[str, str] = {name: name for name in skeleton.MODEL_NAMES}
-BUILTIN_MAPS: dict[str, dict[str, str]] = {"cmu": CMU_MAP, "100style": STYLE100_MAP}
+# Mixamo's rig: Hips, Spine, Spine1, Spine2 (the chest the arms hang from), Neck, Head; LeftShoulder is the collar bone.
+MIXAMO_MAP: dict[str, str] = {**CMU_MAP, "Spine": "Spine1", "Spine1": "Spine2", "Neck1": "Neck"}
+MIXAMO_PREFIXES: tuple[str, ...] = ("", "mixamorig:", "mixamorig1:")
+# The SMPL joints of HumanML3D (``skeleton.SMPL_NAMES``): its wrists end the arms; the hand point is the End Site
+# that ``positions`` puts beyond each wrist.
+SMPL_MAP: dict[str, str] = {
+    "Hips": "pelvis",
+    "LeftUpLeg": "left_hip", "LeftLeg": "left_knee", "LeftFoot": "left_ankle", "LeftToeBase": "left_foot",
+    "RightUpLeg": "right_hip", "RightLeg": "right_knee", "RightFoot": "right_ankle", "RightToeBase": "right_foot",
+    "Spine": "spine1", "Spine1": "spine3", "Neck1": "neck", "Head": "head",
+    "LeftArm": "left_shoulder", "LeftForeArm": "left_elbow", "LeftHand": "left_wrist",
+    "LeftHandIndex1": "left_wrist>end@1",
+    "RightArm": "right_shoulder", "RightForeArm": "right_elbow", "RightHand": "right_wrist",
+    "RightHandIndex1": "right_wrist>end@1",
+}
+BUILTIN_MAPS: dict[str, dict[str, str]] = {
+    "cmu": CMU_MAP, "100style": STYLE100_MAP,
+    **{f"mixamo{' ' + prefix if prefix else ''}": {k: prefix + v for k, v in MIXAMO_MAP.items()}
+       for prefix in MIXAMO_PREFIXES},
+    "smpl": SMPL_MAP,
+}
 
 _END_RE = re.compile(r"^(.+)>end@([0-9.]+)$")
 

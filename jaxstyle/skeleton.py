@@ -1,4 +1,4 @@
-"""Skeletons: the 31-joint Xia/CMU source skeleton and the 21-joint model skeleton.
+"""Skeletons: the 31-joint Xia/CMU source skeleton, the 21-joint model skeleton and the 22 SMPL joints of HumanML3D.
 
 The model works on world positions of 21 joints, taken from the 31-joint CMU skeleton of the Xia dataset by dropping
 the joints whose offset to their parent is zero (duplicates that add no motion). Positions are computed by FK on all
@@ -47,3 +47,14 @@ HAND_JOINTS = tuple(model_index(n) for n in ("LeftHand", "RightHand"))
 def model_edges() -> tuple[tuple[int, int], ...]:
     """(child, parent) bones of the 21-joint model skeleton."""
     return tuple((j, p) for j, p in enumerate(MODEL_PARENTS) if p >= 0)
+
+
+# The first 22 SMPL joints, in SMPL order: the joints of HumanML3D's position arrays [F, 22, 3] (``positions``).
+SMPL_NAMES: tuple[str, ...] = (
+    "pelvis", "left_hip", "right_hip", "spine1", "left_knee", "right_knee", "spine2",  # 0-6
+    "left_ankle", "right_ankle", "spine3", "left_foot", "right_foot", "neck",           # 7-12
+    "left_collar", "right_collar", "head", "left_shoulder", "right_shoulder",          # 13-17
+    "left_elbow", "right_elbow", "left_wrist", "right_wrist",                           # 18-21
+)
+SMPL_PARENTS: tuple[int, ...] = (
+    -1, 0, 0, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 9, 9, 12, 13, 14, 16, 17, 18, 19)

@@ -48,6 +48,7 @@ class Clip:
     points: np.ndarray         # [21, 3] point of each model joint in its file joint's frame
     positions: np.ndarray      # [F, 21, 3] world positions of the model joints, file units
     size: float                # bone height (retarget.bone_height), file units
+    layout: "positions.Layout | None" = None  # for a clip read from joint positions: their layout
 
     @property
     def fps(self) -> float:
@@ -55,8 +56,25 @@ class Clip:
 
 
 def load_clip(path: str | os.PathLike, joint_map: dict[str, str] | None = None) -> Clip:
-    """Reads a BVH file and maps it onto the model skeleton (BVHError / MappingError otherwise)."""
+    """Reads a BVH file and maps it onto the model skeleton (BVHError / MappingError otherwise); a ``.npy`` file
+    is read as joint positions (``load_positions_clip``; then `joint_map` is {model joint: column})."""
+    if os.fspath(path).lower().endswith(".npy"):
+        return load_positions_clip(path, joint_map)
     return load_clip_from_motion(bvh.read(path), os.fspath(path), joint_map)
+
+
+def load_positions_clip(path: str | os.PathLike, joint_map: dict[str, int] | None = None,
+                        fps: float | None = None, *, steps: int = IK_STEPS) -> Clip:
+    """Joint positions [F, J, 3] from a ``.npy`` file as a clip on a skeleton fitted to them (``positions``).
+
+    HumanML3D's 22 SMPL joints without `joint_map`, else the columns it names for the model joints; `fps`, else a
+    sidecar JSON, else (HumanML3D) 20. Rotations by ``steps`` IK iterations; PositionsError for bad input.
+    """
+    from jaxstyle import positions as positions_io
+    array, layout = positions_io.read(path, joint_map, fps)
+    motion = positions_io.to_motion(array, layout, steps=steps)
+    clip = load_clip_from_motion(motion, os.fspath(path), layout.joint_map)
+    return dataclasses.replace(clip, layout=layout)
 
 
 def load_clip_from_motion(motion: bvh.Motion, path: str, joint_map: dict[str, str] | None = None) -> Clip:

@@ -94,6 +94,18 @@ def test_from_matrix_matches_scipy():
     _same_rotation(quat.from_matrix(_matrices(flips)), flips, 1e-7)
 
 
+def test_to_matrix_matches_scipy_and_inverts_from_matrix():
+    rng = np.random.default_rng(6)
+    q = _random_quats(rng, 300).reshape(3, 100, 4)
+    m = quat.to_matrix(q)
+    np.testing.assert_allclose(m, _matrices(q), atol=1e-12)
+    v = rng.normal(size=(3, 100, 3))
+    np.testing.assert_allclose(np.einsum("...ij,...j->...i", m, v), quat.mul_vec(q, v), atol=1e-12)
+    _same_rotation(quat.from_matrix(m), q, 1e-7)
+    jitted = jax.jit(quat.to_matrix)(jnp.asarray(q, jnp.float32))
+    np.testing.assert_allclose(np.asarray(jitted), _matrices(q), atol=1e-5)
+
+
 def test_between_rotates_u_onto_v_including_opposite_directions():
     rng = np.random.default_rng(7)
     u, v = rng.normal(size=(200, 3)), rng.normal(size=(200, 3))
