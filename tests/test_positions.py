@@ -1,7 +1,7 @@
 """Joint positions in and out: HumanML3D's layout, positions -> BVH -> positions, ``jaxstyle ik`` and stylize.
 
 There are no HumanML3D files here: the test data are CMU clips mapped onto the SMPL joint order, sampled at 20 fps
-and put into metres.
+and put into metres (tests/cmu_smpl.py).
 """
 
 import json
@@ -9,32 +9,13 @@ import json
 import numpy as np
 import pytest
 
+from cmu_smpl import humanml3d_from_cmu
 from conftest import data_dir
 from jaxstyle import bvh, positions, retarget, skeleton, transfer
 from jaxstyle.cli import main
 
-# CMU's units: the ASF files behind its BVHs declare "length 0.45", units of 1/0.45 inch.
-CMU_UNIT = 0.0254 / 0.45
-# Each SMPL joint as a CMU joint, or the midpoint of two (a point fixed on the bone between them).
-SMPL_FROM_CMU = {
-    "pelvis": ("Hips",), "left_hip": ("LeftUpLeg",), "right_hip": ("RightUpLeg",), "spine1": ("Spine",),
-    "left_knee": ("LeftLeg",), "right_knee": ("RightLeg",), "spine2": ("Spine", "Spine1"),
-    "left_ankle": ("LeftFoot",), "right_ankle": ("RightFoot",), "spine3": ("Spine1",),
-    "left_foot": ("LeftToeBase",), "right_foot": ("RightToeBase",), "neck": ("Neck1",),
-    "left_collar": ("Spine1", "LeftArm"), "right_collar": ("Spine1", "RightArm"), "head": ("Head",),
-    "left_shoulder": ("LeftArm",), "right_shoulder": ("RightArm",), "left_elbow": ("LeftForeArm",),
-    "right_elbow": ("RightForeArm",), "left_wrist": ("LeftHand",), "right_wrist": ("RightHand",),
-}
 # HumanML3D's kinematic chains (its paramUtil.t2m_kinematic_chain): an independent statement of the SMPL tree.
 T2M_CHAINS = [[0, 2, 5, 8, 11], [0, 1, 4, 7, 10], [0, 3, 6, 9, 12, 15], [9, 14, 17, 19, 21], [9, 13, 16, 18, 20]]
-
-
-def humanml3d_from_cmu(path, step=6):
-    """A CMU clip (120 fps) as HumanML3D positions [F, 22, 3]: SMPL order, every `step`-th frame (20 fps), metres."""
-    motion = bvh.read(path)
-    world = bvh.world_positions(motion)[::step] * CMU_UNIT
-    return np.stack([np.mean([world[:, motion.names.index(n)] for n in SMPL_FROM_CMU[s]], axis=0)
-                     for s in skeleton.SMPL_NAMES], axis=1)
 
 
 @pytest.fixture(scope="module")
