@@ -1,14 +1,15 @@
 """Benchmark: FK of the 31-joint CMU skeleton, forward and gradient, jitted JAX against PyTorch, side by side.
 
-    python bench/bench_fk.py [--batches 1,64,4096] [--frames 32] [--repeats 15] [--threads 2] [--where 4096]
+    python bench/bench_fk.py [--batches 1,64,4096] [--frames 32] [--repeats 15] [--threads 1,2] [--where 4096]
 
 Batches of windows x 32 frames x 31 joints, float32 on the CPU. JAX: ``kinematics.fk_positions`` jitted, in both
 forms (``lax.scan`` over the tree depths, the default, and ``unroll=True``), timed to ``block_until_ready``.
 PyTorch (``bench/torch_fk.py``, the ``bench`` extra): the per-joint loop over rotation matrices that the style-
 transfer peers write, and a batched FK by tree depth (the algorithm of ours). The gradient is that of
-sum(positions * a fixed random cotangent) with respect to the rotations, forward pass included. Each repeat runs
-every implementation once in turn; the table gives min and median milliseconds and each JAX form's speed-up over
-the faster PyTorch form. "GB/s" is the input and output arrays' bytes over the median time (the least any FK must
+sum(positions * a fixed random cotangent) with respect to the rotations, forward pass included. PyTorch runs with
+each of ``--threads`` intra-op thread counts (on shared cores one thread can beat two: its OpenMP threads wait on
+each other while other jobs hold a core). Each repeat runs every implementation once in turn; the table gives min
+and median milliseconds and each JAX form's speed-up over the fastest PyTorch row (by median). "GB/s" is the input and output arrays' bytes over the median time (the least any FK must
 move), beside what a plain copy of the same bytes reaches. ``--where B`` also traces the JAX forms at batch B with
 ``jax.profiler`` and prints their op time by kind (as bench/profile_step.py, but over all of XLA's threads: FK's
 small ops also run on the client thread that calls them): where the time goes. Prints figures only;
@@ -65,29 +66,31 @@ def jax_forms(rot, local, cotangent):
 
 
 def torch_forms(rot, local, cotangent, threads):
-    """{name: (forward(), gradient())} of the PyTorch FKs, or {} without torch."""
+    """{name: (forward(), gradient())} of the PyTorch FKs at each thread count, or {} without torch."""
     try:
         import torch
         import torch_fk
     except ImportError:
         print("torch is not installed (pip install -e '.[bench]'): JAX only")
         return {}
-    torch.set_num_threads(threads)
     r, p, c = (torch.from_numpy(x) for x in (rot, local, cotangent))
     by_depth = torch_fk.make_fk_by_depth(PARENTS)
     forms = {}
-    for name, fk in (("torch joint loop", lambda rr, pp: torch_fk.fk_joint_loop(rr, pp, PARENTS)),
-                     ("torch by depth", by_depth)):
-        def forward(fk=fk):
-            with torch.no_grad():
-                return fk(r, p)
+    for n in threads:
+        for name, fk in (("joint loop", lambda rr, pp: torch_fk.fk_joint_loop(rr, pp, PARENTS)),
+                         ("by depth", by_depth)):
+            def forward(fk=fk, n=n):
+                torch.set_num_threads(n)
+                with torch.no_grad():
+                    return fk(r, p)
 
-        def gradient(fk=fk):
-            rr = r.detach().requires_grad_(True)
-            (fk(rr, p) * c).sum().backward()
-            return rr.grad
+            def gradient(fk=fk, n=n):
+                torch.set_num_threads(n)
+                rr = r.detach().requires_grad_(True)
+                (fk(rr, p) * c).sum().backward()
+                return rr.grad
 
-        forms[name] = (forward, gradient)
+            forms[f"torch {name} {n}t"] = (forward, gradient)
     return forms
 
 
@@ -135,7 +138,7 @@ def report(batch, frames, forms, times, nbytes, copy_rate):
     medians = {key: statistics.median(t) for key, t in times.items()}
     print(f"\nbatch {batch} x {frames} frames x {len(PARENTS)} joints ({batch * frames} poses); "
           f"copy {copy_rate:.1f} GB/s")
-    print(f"  {'form':17s} {'pass':8s} {'min ms':>9s} {'median ms':>9s} {'GB/s':>6s} {'vs faster torch':>15s}"
+    print(f"  {'form':19s} {'pass':8s} {'min ms':>9s} {'median ms':>9s} {'GB/s':>6s} {'vs fastest torch':>16s}"
           f" {'compile s':>9s}")
     for kind, label in ((0, "forward"), (1, "gradient")):
         torch_best = min((m for (n, k), m in medians.items() if k == kind and n.startswith("torch")),
@@ -144,8 +147,8 @@ def report(batch, frames, forms, times, nbytes, copy_rate):
             median = medians[name, kind]
             extra = ""
             if name.startswith("jax"):
-                extra = f" {torch_best / median:14.2f}x {form[2][kind]:9.2f}"
-            print(f"  {name:17s} {label:8s} {1e3 * min(times[name, kind]):9.2f} {1e3 * median:9.2f} "
+                extra = f" {torch_best / median:15.2f}x {form[2][kind]:9.2f}"
+            print(f"  {name:19s} {label:8s} {1e3 * min(times[name, kind]):9.2f} {1e3 * median:9.2f} "
                   f"{nbytes[kind] / median / 1e9:6.2f}{extra}")
 
 
@@ -189,7 +192,7 @@ def main():
     parser.add_argument("--batches", default="1,64,4096")
     parser.add_argument("--frames", type=int, default=32)
     parser.add_argument("--repeats", type=int, default=15)
-    parser.add_argument("--threads", type=int, default=2, help="torch's intra-op threads (default: the 2 cores)")
+    parser.add_argument("--threads", default="1,2", help="torch's intra-op thread counts (default: 1 and 2)")
     parser.add_argument("--where", type=int, default=None, metavar="B",
                         help="also trace the JAX forms at batch B: their op time by kind")
     parser.add_argument("--no-table", action="store_true", help="only --where's traces")
@@ -197,7 +200,7 @@ def main():
     print(f"jax {jax.__version__} on {jax.devices()[0].device_kind}; FK of the CMU skeleton, float32")
     for batch in ([] if args.no_table else (int(b) for b in args.batches.split(","))):
         repeats = max(3, args.repeats if batch < 1024 else args.repeats // 3)
-        forms, times, nbytes = measure(batch, args.frames, repeats, args.threads)
+        forms, times, nbytes = measure(batch, args.frames, repeats, [int(n) for n in args.threads.split(",")])
         report(batch, args.frames, forms, times, nbytes, copy_gbs(nbytes[0], 5))
     if args.where:
         where_time_goes(args.where, args.frames)

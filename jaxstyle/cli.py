@@ -365,6 +365,8 @@ def _ik_on_skeleton(args, array, layout, steps, out):
     """The positions' model joints IK-fitted on --skeleton's, scaled to its bone height; (reached, targets, height)
     in the positions' units, over the model joints that the positions hold."""
     from jaxstyle import positions, transfer
+    if not args.skeleton.lower().endswith(".bvh"):
+        raise _UsageError(f"--skeleton {args.skeleton}: give a BVH file, whose skeleton the motion is written on")
     reference = transfer.load_clip(args.skeleton, _joint_map(args.skeleton_map))
     targets = positions.model_positions(array, layout)
     scale = reference.size / retarget.bone_height(targets)
