@@ -28,7 +28,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from jaxstyle import kinematics, quat, skeleton
+from jaxstyle import kinematics, skeleton
 
 PARENTS = skeleton.SOURCE_PARENTS
 
