@@ -80,6 +80,13 @@ def _parser() -> argparse.ArgumentParser:
                         "(default: one model window)")
     g.add_argument("--out", required=True, help="output directory")
 
+    _adapt_parser(sub)
+    _view_parser(sub)
+    _ik_parser(sub)
+    return p
+
+
+def _adapt_parser(sub) -> None:
     a = sub.add_parser("adapt", help="fit the code of a new style to a few clips of it, for --style-file")
     a.add_argument("--style", required=True, nargs="+", metavar="FILE_OR_DIR",
                    help="BVH clips of the new style (any actions), or folders of them")
@@ -89,14 +96,14 @@ def _parser() -> argparse.ArgumentParser:
     a.add_argument("--step", type=int, default=None, help="checkpoint step of --ckpt (default: the latest)")
     a.add_argument("--style-map", default=None, help="JSON joint map for the clips' skeleton")
 
+
+def _view_parser(sub) -> None:
     v = sub.add_parser("view", help="an interactive page of motions (one HTML file; no network, no server)")
     v.add_argument("clips", nargs="+", metavar="CLIP",
                    help="a BVH file (on its own skeleton) or a .npy of model-joint positions [frames, 21, 3]")
     v.add_argument("--out", required=True, help="the page to write (.html)")
     v.add_argument("--fps", type=float, default=None,
                    help="frame rate of the .npy clips, which store none (default: jaxstyle.viewer.NPY_FPS)")
-    _ik_parser(sub)
-    return p
 
 
 def _ik_parser(sub) -> None:
@@ -330,9 +337,12 @@ def _stylize_view(args, result: pathlib.Path, out: pathlib.Path) -> pathlib.Path
 
 def _adapt(args) -> None:
     from jaxstyle import transfer
+    out = pathlib.Path(args.out)
+    if out.suffix.lower() != ".npz" or out.is_dir() or not out.parent.is_dir():
+        raise _UsageError(f"--out {out}: give a file name ending in .npz in an existing folder")
     paths = []
     for given in map(pathlib.Path, args.style):
-        found = sorted(given.glob("*.bvh")) if given.is_dir() else [given]
+        found = sorted(p for p in given.iterdir() if p.suffix.lower() == ".bvh") if given.is_dir() else [given]
         if not found:
             raise _UsageError(f"--style {given}: a folder with no .bvh files")
         paths += found

@@ -135,7 +135,7 @@ class StyleCode:
     code: np.ndarray          # [J, D] the code the injector takes
     model: str                # ``Model.stylizer_fingerprint`` of the model it was fitted to
     clips: tuple[str, ...]    # the clips it was fitted on
-    fit: tuple[float, float] = (float("nan"), float("nan"))  # reconstruction error at the start and the end of the fit
+    fit: tuple[float, float] = (float("nan"), float("nan"))  # reconstruction error at the fit's first and last step
     source: str = "the style code"  # where it was read from, for messages
 
     def save(self, path: str | pathlib.Path) -> None:
@@ -148,16 +148,25 @@ class StyleCode:
     def load(path: str | pathlib.Path) -> "StyleCode":
         """A style file written by ``save``; RunError naming the file when it is not one."""
         try:
-            with np.load(path, allow_pickle=False) as f:
-                if int(f["version"]) != STYLE_FILE_VERSION:
-                    raise RunError(f"{path}: style file version {int(f['version'])}; this jaxstyle reads version "
+            f = np.load(path, allow_pickle=False)
+            if not isinstance(f, np.lib.npyio.NpzFile):
+                raise ValueError("it holds a single array, not a style file's fields")
+            with f:
+                version = int(f["version"])
+                if version != STYLE_FILE_VERSION:
+                    raise RunError(f"{path}: style file version {version}; this jaxstyle reads version "
                                    f"{STYLE_FILE_VERSION}")
-                return StyleCode(name=str(f["name"]), code=np.asarray(f["code"]), model=str(f["model"]),
-                                 clips=tuple(json.loads(str(f["clips"]))), fit=tuple(map(float, f["fit"])),
-                                 source=str(path))
+                code, clips, fit = np.asarray(f["code"]), json.loads(str(f["clips"])), np.asarray(f["fit"])
+                if code.ndim != 2 or not np.issubdtype(code.dtype, np.floating) or not isinstance(clips, list) \
+                        or fit.shape != (2,):
+                    raise ValueError("its code, clips or fit have the wrong form")
+                return StyleCode(name=str(f["name"]), code=code, model=str(f["model"]), clips=tuple(map(str, clips)),
+                                 fit=(float(fit[0]), float(fit[1])), source=str(path))
         except FileNotFoundError:
             raise RunError(f"{path}: no such style file") from None
-        except (OSError, ValueError, KeyError) as e:
+        except RunError:
+            raise
+        except (OSError, ValueError, KeyError, TypeError, AttributeError) as e:
             raise RunError(f"{path}: not a jaxstyle style file (write one with jaxstyle adapt): {e}") from None
 
     def check(self, model: Model) -> np.ndarray:

@@ -189,8 +189,8 @@ def bone_height(positions: np.ndarray) -> float:
 # The network has only seen the body it was trained on. A clip on another skeleton is carried onto
 # that body, and the result back onto the clip's own, by its joint positions (``repose``):
 # - proportions: every model joint keeps its direction from its model parent and its bone is scaled
-#   by the ratio of the two bodies' lengths; the root's path (above the floor) by the ratio of leg
-#   lengths;
+#   by the ratio of the two bodies' lengths; the root's path by the ratio of leg lengths (hip to
+#   floor), and the body stands with its hips at the source's hip height times that ratio;
 # - rest pose: where the joints sit on the pelvis (the hips and the spine's base) and on the chest
 #   (the shoulders and the neck) is a choice of each skeleton (100STYLE's hips sit level with its
 #   root, Xia's below and in front of it). Those bones are turned, in a frame of their segment, from
@@ -211,7 +211,7 @@ class Body:
     """The proportions and rest pose of a body on the 21 model joints."""
 
     bones: np.ndarray  # [21] or [F, 21]: each model joint's distance from its model parent (the root's: 0)
-    leg: float         # hip to ankle, mean of both legs: the measure the root's path is scaled by
+    leg: float         # hip to ankle (both legs' mean) plus the ankle's height over the toe at rest: hip to floor
     rest: np.ndarray   # [21, 3] the model joints with every rotation of the skeleton zero
 
     def fixed(self) -> "Body":
@@ -228,13 +228,18 @@ def rest_pose(motion: bvh.Motion, joints: list[int], points: np.ndarray) -> np.n
 
 def body_of(positions: np.ndarray, rest: np.ndarray) -> Body:
     """The body of model positions [F, 21, 3] on a skeleton whose rest pose is `rest` [21, 3]: its bone lengths
-    frame by frame and its median leg length."""
+    frame by frame, and its leg: the median hip-to-ankle length plus the ankle's height over the toe at rest."""
     positions = np.asarray(positions, np.float64)
     parents = np.asarray(skeleton.MODEL_PARENTS)
     bones = np.zeros(positions.shape[:2])
     bones[:, 1:] = np.linalg.norm(positions[:, 1:] - positions[:, parents[1:]], axis=-1)
     legs = [bones[:, [skeleton.model_index(n) for n in chain[1:]]].sum(axis=1) for chain in _LEGS]
-    return Body(bones=bones, leg=float(np.median(0.5 * (legs[0] + legs[1]))), rest=np.asarray(rest, np.float64))
+    rest = np.asarray(rest, np.float64)
+    feet = [rest[skeleton.model_index(side + "Foot"), 1] - rest[[skeleton.model_index(side + n) for n in
+                                                                  ("Foot", "ToeBase")], 1].min()
+            for side in ("Left", "Right")]
+    leg = np.median(0.5 * (legs[0] + legs[1])) + 0.5 * (feet[0] + feet[1])
+    return Body(bones=bones, leg=float(leg), rest=rest)
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
@@ -289,12 +294,30 @@ def repose(positions: np.ndarray, source: Body, target: Body) -> np.ndarray:
             local = np.einsum("fji,fj->fi", frame, directions[:, j])
             turned = quat.mul_vec(np.broadcast_to(turns[j], local.shape[:-1] + (4,)), local)
             directions[:, j] = np.einsum("fij,fj->fi", frame, turned)
+    ratio = target.leg / source.leg
     out = np.empty_like(p)
-    out[:, skeleton.ROOT] = p[:, skeleton.ROOT] * (target.leg / source.leg)
+    out[:, skeleton.ROOT] = p[:, skeleton.ROOT] * ratio
     for j, parent in enumerate(parents):
         if parent >= 0:
             out[:, j] = out[:, parent] + lengths[:, j, None] * directions[:, j]
+    # Where the hip joints sit below the root differs between skeletons: the body is lifted or lowered so that
+    # the hips, not the root, stand at the source's height times the leg ratio, which keeps the feet on the floor.
+    hips = [skeleton.LEFT_HIP, skeleton.RIGHT_HIP]
+    out[..., 1] += (p[:, hips, 1].mean(axis=1) * ratio - out[:, hips, 1].mean(axis=1))[:, None]
     return out
+
+
+def flat_segments(body: Body, size: float, fraction: float = 1e-3) -> list[str]:
+    """The segments (pelvis, chest) of `body`'s rest pose with no frame: the left and right joints on one point, or
+    the up joint on their line (within `fraction` of `size`)."""
+    flat = []
+    for name, (origin, left, right, up) in zip(("pelvis", "chest"), _SEGMENTS):
+        across = body.rest[left] - body.rest[right]
+        rise = body.rest[up] - body.rest[origin]
+        width = np.linalg.norm(across)
+        if width < fraction * size or np.linalg.norm(np.cross(across / max(width, 1e-12), rise)) < fraction * size:
+            flat.append(f"{name} ({', '.join(skeleton.MODEL_NAMES[j] for j in (origin, left, right, up))})")
+    return flat
 
 
 def short_bones(body: Body, size: float, fraction: float = 1e-3) -> list[str]:

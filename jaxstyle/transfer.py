@@ -5,7 +5,8 @@ body size. This module does the rest for a clip of any length, frame rate, size 
 
 1. map the file's skeleton onto the model joints (``retarget``), ground it, carry the pose onto the body the
    model was trained on (``retarget.repose``: the training skeleton's bone lengths, the root's path scaled by the
-   ratio of leg lengths; rest poses never enter), and resample it to the run's frame rate;
+   ratio of leg lengths, the bones of the pelvis and chest turned from the clip's rest pose to the model's), and
+   resample it to the run's frame rate;
 2. cut overlapping windows (hop of half a window), place each one as in training, run the model, put each
    result back where its window was;
 3. blend the windows with a raised-cosine weight, so there is no seam where one window hands over to the next;
@@ -108,6 +109,10 @@ def load_clip_from_motion(motion: bvh.Motion, path: str, joint_map: dict[str, st
     if short:
         raise TransferError(f"{path}: the joint map puts both ends of {', '.join(short)} on one point, so the "
                             "bone has no direction; map those model joints onto different joints")
+    flat = retarget.flat_segments(body, size)
+    if flat:
+        raise TransferError(f"{path}: in the rest pose the {' and '.join(flat)} joints lie on one line, so the "
+                            "segment has no frame to carry its pose by; check the joint map")
     return Clip(path=path, motion=motion, joints=joints, points=points, positions=positions, body=body)
 
 
@@ -131,11 +136,14 @@ def load_clip_template(run: Run) -> bvh.Motion:
 class ModelFrame:
     """How a clip is moved into the model's frame and back.
 
-    In: the floor to y = 0, the pose onto the model's body (``retarget.repose``), resampled to the model's frame
-    rate. Back: resampled to the clip's frames, the pose onto the clip's own bones frame by frame, the floor back.
+    In: the floor to y = 0, the pose onto the model's body (``retarget.repose``), lifted by `lift` so that its lowest
+    foot point is on the floor again (feet of other shapes stand a little higher or lower), resampled to the model's
+    frame rate. Back: resampled to the clip's frames, the lift undone, the pose onto the clip's own bones frame by
+    frame, the floor back.
     """
 
     floor: float
+    lift: float
     clip: retarget.Body    # the clip's bones per source frame
     model: retarget.Body   # the training skeleton's
     sample_at: np.ndarray  # [F'] fractional source frames of the model frames
@@ -148,10 +156,11 @@ class ModelFrame:
 
     def to_model(self, positions: np.ndarray) -> np.ndarray:
         shifted = positions - np.array([0.0, self.floor, 0.0])
-        return preprocess.interpolate_frames(retarget.repose(shifted, self.clip, self.model), self.sample_at)
+        on_model = retarget.repose(shifted, self.clip, self.model) + np.array([0.0, self.lift, 0.0])
+        return preprocess.interpolate_frames(on_model, self.sample_at)
 
     def from_model(self, positions: np.ndarray) -> np.ndarray:
-        back = preprocess.unresample(positions, self.sample_at, self.frames)
+        back = preprocess.unresample(positions, self.sample_at, self.frames) - np.array([0.0, self.lift, 0.0])
         return retarget.repose(back, self.model, self.clip) + np.array([0.0, self.floor, 0.0])
 
 
@@ -166,10 +175,12 @@ def sample_positions(frames: int, src_fps: float, dst_fps: float) -> np.ndarray:
 
 def model_frame(run: Run, clip: Clip, body: retarget.Body) -> ModelFrame:
     """The model frame of a clip for a run trained on `body` (``training_body``)."""
-    floor = float(clip.positions[:, list(skeleton.FOOT_JOINTS), 1].min())
+    feet = list(skeleton.FOOT_JOINTS)
+    floor = float(clip.positions[:, feet, 1].min())
+    on_model = retarget.repose(clip.positions - np.array([0.0, floor, 0.0]), clip.body, body)
     sample_at = sample_positions(clip.motion.num_frames, clip.fps, run.fps)
-    frame = ModelFrame(floor=floor, clip=clip.body, model=body, sample_at=sample_at,
-                       frames=clip.motion.num_frames)
+    frame = ModelFrame(floor=floor, lift=-float(on_model[:, feet, 1].min()), clip=clip.body, model=body,
+                       sample_at=sample_at, frames=clip.motion.num_frames)
     if len(sample_at) < MIN_FRAMES:
         seconds = clip.motion.num_frames / clip.fps
         raise TransferError(f"{clip.path}: {clip.motion.num_frames} frames ({seconds:.2f} s) make "
@@ -371,7 +382,7 @@ def stylize(run: Run, content: Clip, style: Clip | str | StyleCode,
     return result, views
 
 
-def generate(run: Run, action: str, style: Clip | str | None, n: int, seed: int,
+def generate(run: Run, action: str, style: Clip | str | StyleCode | None, n: int, seed: int,
              body: retarget.Body | None = None, frames: int | None = None) -> np.ndarray:
     """N motions [n, T, 21, 3] of an action, in the style of a reference clip or a named style when given.
 
@@ -402,7 +413,14 @@ def generate(run: Run, action: str, style: Clip | str | None, n: int, seed: int,
         motion, _ = long_motions(run, action, n, seed, frames, code)
     if not isinstance(style, Clip):
         return motion
-    return np.stack([retarget.repose(m, body, style.body.fixed()) for m in motion])
+    return np.stack([_on_body(m, body, style.body.fixed()) for m in motion])
+
+
+def _on_body(motion: np.ndarray, source: retarget.Body, target: retarget.Body) -> np.ndarray:
+    """A motion [T, 21, 3] carried from one body onto another, its lowest foot point kept at the height it had."""
+    feet = list(skeleton.FOOT_JOINTS)
+    out = retarget.repose(motion, source, target)
+    return out + np.array([0.0, motion[:, feet, 1].min() - out[:, feet, 1].min(), 0.0])
 
 
 def _sample_windows(run: Run, action: str, count: int, seed: int) -> tuple[np.ndarray, np.ndarray]:

@@ -7,7 +7,7 @@ each restyled with one reference by ``jaxstyle stylize``'s path (``transfer.styl
 - IK: how far the written BVH lands from the prediction, mean and worst frame, % of the height;
 - change: mean per-joint distance from content to result, both with each frame's root at the origin, in body
   heights (``retarget.skeleton_height`` of the content);
-- domain: the largest ``transfer.domain_distances`` of the content (training SDs), where the code has it.
+- domain: the largest ``transfer.domain_distances`` of the content (training SDs).
 
 ``python research/retarget_check.py [--ckpt bundled] [--style ../shared/data/xia/old_01_000.bvh]``.
 RESULTS.md: Content on other skeletons.
@@ -50,9 +50,8 @@ def measure(run, content: transfer.Clip, style: transfer.Clip) -> dict[str, floa
     change = np.linalg.norm(rooted(positions) - rooted(content.positions), axis=-1).mean() / h
     out = {"skate content": skate[0], "skate prediction": skate[1], "skate written": skate[2],
            "IK mean %": 100 * ik.mean(), "IK worst frame %": 100 * ik.max(axis=1).max(), "change": change}
-    if hasattr(transfer, "domain_distances"):
-        frame = transfer.model_frame(run, content, transfer.training_body(run))
-        out["domain SD"] = float(transfer.domain_distances(run, frame.to_model(content.positions)).max())
+    frame = transfer.model_frame(run, content, transfer.training_body(run))
+    out["domain SD"] = float(transfer.domain_distances(run, frame.to_model(content.positions)).max())
     out["_positions"] = positions
     return out
 

@@ -47,7 +47,9 @@ def test_each_bone_keeps_its_direction_and_takes_the_target_length():
     np.testing.assert_allclose(np.linalg.norm(w, axis=-1), np.broadcast_to(lengths[1:], w.shape[:2]), rtol=1e-12)
     cosine = (v * w).sum(-1) / np.linalg.norm(v, axis=-1) / np.linalg.norm(w, axis=-1)
     np.testing.assert_allclose(cosine, 1.0, rtol=1e-12)
-    np.testing.assert_allclose(out[:, skeleton.ROOT], 2.0 * p[:, skeleton.ROOT], rtol=1e-12)
+    np.testing.assert_allclose(out[:, skeleton.ROOT, [0, 2]], 2.0 * p[:, skeleton.ROOT, [0, 2]], rtol=1e-12)
+    hips = [LEFT_HIP, RIGHT_HIP]  # the body stands with its hips at twice their height
+    np.testing.assert_allclose(out[:, hips, 1].mean(1), 2.0 * p[:, hips, 1].mean(1), rtol=1e-12)
 
 
 def test_a_body_carried_onto_itself_and_back_is_unchanged():
@@ -74,17 +76,18 @@ def test_hip_joints_take_the_target_skeletons_placement_and_the_limbs_keep_the_p
     np.testing.assert_allclose(np.cross(out[knee] - out[LEFT_HIP], (1.0, -3.0, 1.0)), 0.0, atol=1e-9)
     # and back: the level hips again, to well within a percent of the body
     back = retarget.repose(out[None], target, source)[0]
-    assert np.abs(back - pose[0]).max() < 1e-3 * np.ptp(level[:, 1])
+    assert np.abs(back - pose[0]).max() < 1e-9 * np.ptp(level[:, 1])
 
 
-def test_the_leg_is_hip_to_ankle_averaged_over_both_legs():
+def test_the_leg_is_hip_to_ankle_averaged_over_both_legs_plus_the_ankles_height_over_the_toe():
     p = np.zeros((1, skeleton.NUM_JOINTS, 3))
-    for side, thigh, shin in (("Left", 4.0, 5.0), ("Right", 3.0, 4.0)):
-        hip, knee, ankle = (skeleton.model_index(side + n) for n in ("UpLeg", "Leg", "Foot"))
+    for side, thigh, shin, ankle_height in (("Left", 4.0, 5.0, 0.5), ("Right", 3.0, 4.0, 1.5)):
+        hip, knee, ankle, toe = (skeleton.model_index(side + n) for n in ("UpLeg", "Leg", "Foot", "ToeBase"))
         p[0, hip] = (0.0, 10.0, 0.0)
         p[0, knee] = (0.0, 10.0 - thigh, 0.0)
         p[0, ankle] = (0.0, 10.0 - thigh - shin, 0.0)
-    assert retarget.body_of(p, p[0]).leg == pytest.approx(8.0)
+        p[0, toe] = (0.0, 10.0 - thigh - shin - ankle_height, 1.0)
+    assert retarget.body_of(p, p[0]).leg == pytest.approx(8.0 + 1.0)
 
 
 def test_short_bones_names_a_bone_whose_two_ends_coincide():
@@ -104,3 +107,23 @@ def test_a_pose_off_the_source_bones_keeps_its_departure_and_is_unchanged_on_the
     double = retarget.Body(bones=2.0 * body.bones, leg=2.0 * body.leg, rest=rest)
     np.testing.assert_allclose(_bone_vectors(retarget.repose(prediction, body, double)),
                                2.0 * _bone_vectors(prediction), atol=1e-12)
+
+
+def test_a_grounded_body_carried_onto_other_hips_keeps_its_feet_on_the_floor():
+    """Level hips (100STYLE's) onto hips below the root (Xia's), legs of one length: the feet stay at y = 0."""
+    level, low = _rest(hips=(1.5, 0.0, 0.0)), _rest(hips=(1.3, -1.8, 0.8))
+    feet = list(skeleton.FOOT_JOINTS)
+    pose = level - (0.0, level[feet, 1].min(), 0.0)
+    target = retarget.body_of(low[None], low)
+    out = retarget.repose(pose[None], retarget.body_of(pose[None], level), target)[0]
+    assert abs(out[feet, 1].min()) < 1e-9 * np.ptp(level[:, 1])
+    back = retarget.repose(out[None], target, retarget.body_of(pose[None], level))[0]
+    np.testing.assert_allclose(back, pose, atol=1e-9 * np.ptp(level[:, 1]))
+
+
+def test_a_segment_whose_joints_lie_on_one_line_is_named():
+    rest = _rest()
+    assert retarget.flat_segments(retarget.body_of(rest[None], rest), size=10.0) == []
+    rest[RIGHT_HIP] = rest[LEFT_HIP]
+    assert retarget.flat_segments(retarget.body_of(rest[None], rest), size=10.0) == [
+        "pelvis (Hips, LeftUpLeg, RightUpLeg, Spine)"]

@@ -15,6 +15,7 @@ from conftest import REPO, data_dir, scaled_segments
 from jaxstyle import bvh, kinematics, retarget, skeleton, transfer
 from jaxstyle.cli import main
 from jaxstyle.data import preprocess, synthetic
+from jaxstyle.training.run_files import RunError
 
 
 def _synthetic_motion(action="walk", style="old", seed=0, fps=60.0) -> bvh.Motion:
@@ -505,3 +506,20 @@ def test_adapt_fits_a_style_file_that_stylize_takes_and_another_model_refuses(ru
                "--out", tmp_path / "junk.bvh")
     assert proc.returncode == 2 and f"{junk}: not a jaxstyle style file" in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1
+
+
+def test_a_style_file_round_trips_and_anything_else_is_refused_by_name(tmp_path):
+    from jaxstyle import inference
+    code = inference.StyleCode(name="zombie", code=np.arange(12, dtype=np.float32).reshape(3, 4), model="abc",
+                               clips=("a.bvh", "b.bvh"), fit=(2.0, 0.5))
+    code.save(tmp_path / "z.npz")
+    back = inference.StyleCode.load(tmp_path / "z.npz")
+    assert (back.name, back.model, back.clips, back.fit) == ("zombie", "abc", ("a.bvh", "b.bvh"), (2.0, 0.5))
+    np.testing.assert_array_equal(back.code, code.code)
+    np.save(tmp_path / "array.npy", np.zeros(3))
+    np.savez(tmp_path / "fields.npz", version=1, name="x")
+    np.savez(tmp_path / "newer.npz", version=99)
+    for bad, message in (("array.npy", "holds a single array"), ("fields.npz", "not a jaxstyle style file"),
+                         ("newer.npz", "style file version 99"), ("absent.npz", "no such style file")):
+        with pytest.raises(RunError, match=f"{tmp_path / bad}: .*{message}"):
+            inference.StyleCode.load(tmp_path / bad)

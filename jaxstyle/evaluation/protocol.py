@@ -232,12 +232,13 @@ def independent_check(ctx: Context) -> dict[str, Any]:
     """Generation judged by what shares nothing with training or the evaluators (``evaluation.independent``).
 
     A hand-feature judge fitted on the real training windows' actions names the action of the real validation
-    windows and of ``independent_samples`` generated motions per action (stylized, for a run with a stylizer, with
-    a training window of a random style as Table 1 does); beside it each action's physical statistics of the real
+    windows and of ``independent_samples`` generated motions per action (each of the action and length of a random
+    training window and, for a run with a stylizer, stylized with another training window of its style, as Table 1
+    does); beside it each action's physical statistics of the real
     training windows and of those motions. Per action: {"real", "generated"}: {"recognised", "n"} and
     {"physical": {"real", "generated"}: {statistic: mean}}.
     """
-    run, ds = ctx.run, ctx.ds
+    ds = ctx.ds
     rng = np.random.default_rng(0)
     train, val = ds.train_indices, ds.val_indices
     judge = independent.HandJudge(ds.windows[train], ds.mask[train], ds.action[train])
@@ -254,8 +255,8 @@ def independent_check(ctx: Context) -> dict[str, Any]:
         out[name] = {
             "real": _recognised(judge, ds.windows[real_val], ds.mask[real_val], a),
             "generated": _recognised(judge, motion, mask, a),
-            "physical": {"real": _physical_means(ds.windows[pool], ds.mask[pool], run.fps, ds.height),
-                         "generated": _physical_means(motion, mask, run.fps, ds.height)}}
+            "physical": {"real": _physical_means(ds.windows[pool], ds.mask[pool], ds.spec.fps, ds.height),
+                         "generated": _physical_means(motion, mask, ds.spec.fps, ds.height)}}
     return out
 
 
