@@ -277,7 +277,8 @@ def repose(positions: np.ndarray, source: Body, target: Body) -> np.ndarray:
     the segment's frame from the source's rest direction to the target's. Each bone is scaled by the ratio of the
     two bodies' lengths (per frame where a body's bones are [F, 21]), so positions with the source's own bones get
     the target's exactly, and a network's prediction on the source body keeps its own small departures from it.
-    The root moves by target.leg / source.leg about the origin.
+    The root's path on the ground is scaled by target.leg / source.leg about the origin, and the body stands with its
+    hip joints at the source's hip height times that ratio.
     """
     p = np.asarray(positions, np.float64)
     parents = np.asarray(skeleton.MODEL_PARENTS)
@@ -285,8 +286,8 @@ def repose(positions: np.ndarray, source: Body, target: Body) -> np.ndarray:
     directions = np.zeros_like(p)
     directions[:, 1:] = _unit(vectors)
     lengths = np.zeros(p.shape[:2])
-    ratio = np.broadcast_to(target.bones, p.shape[:2])[:, 1:] / np.broadcast_to(source.bones, p.shape[:2])[:, 1:]
-    lengths[:, 1:] = np.linalg.norm(vectors, axis=-1) * ratio
+    scale = np.broadcast_to(target.bones, p.shape[:2])[:, 1:] / np.broadcast_to(source.bones, p.shape[:2])[:, 1:]
+    lengths[:, 1:] = np.linalg.norm(vectors, axis=-1) * scale
     turns = _placement_turns(source, target)
     for origin, *axes in _SEGMENTS:
         frame = _segment_frame(p, origin, *axes)
