@@ -73,13 +73,7 @@ def mapped_layout(index_map: dict[str, int], width: int, fps: float) -> Layout:
 
 def load_index_map(path: str | os.PathLike) -> dict[str, int]:
     """A map {model joint: column} of a positions array from a JSON file, naming every model joint."""
-    try:
-        with open(path) as f:
-            mapping = json.load(f)
-    except FileNotFoundError:
-        raise PositionsError(f"{path}: no such joint-map file") from None
-    except json.JSONDecodeError as e:
-        raise PositionsError(f"{path}:{e.lineno}: not valid JSON ({e.msg})") from None
+    mapping = retarget.read_map_file(path, PositionsError)
     if not isinstance(mapping, dict) or not all(
             isinstance(v, int) and not isinstance(v, bool) and v >= 0 for v in mapping.values()):
         raise PositionsError(f'{path}: a positions joint map is a JSON object {{model joint: column}} of '

@@ -59,15 +59,20 @@ class MappingError(ValueError):
     """A skeleton that cannot be mapped onto the model skeleton."""
 
 
-def load_map(path: str | os.PathLike) -> dict[str, str]:
-    """A user joint map from a JSON file {model joint: file joint}."""
+def read_map_file(path: str | os.PathLike, error: type[ValueError] = MappingError):
+    """The JSON value of a joint-map file; `error` naming the file when it is absent or not JSON."""
     try:
         with open(path) as f:
-            mapping = json.load(f)
+            return json.load(f)
     except FileNotFoundError:
-        raise MappingError(f"{path}: no such joint-map file") from None
+        raise error(f"{path}: no such joint-map file") from None
     except json.JSONDecodeError as e:
-        raise MappingError(f"{path}:{e.lineno}: not valid JSON ({e.msg})") from None
+        raise error(f"{path}:{e.lineno}: not valid JSON ({e.msg})") from None
+
+
+def load_map(path: str | os.PathLike) -> dict[str, str]:
+    """A user joint map from a JSON file {model joint: file joint}."""
+    mapping = read_map_file(path)
     if not isinstance(mapping, dict) or not all(isinstance(k, str) and isinstance(v, str)
                                                 for k, v in mapping.items()):
         raise MappingError(f"{path}: a joint map must be a JSON object of names, "

@@ -142,3 +142,22 @@ def pretrained():
     """The bundled model (``inference.load_pretrained()``), loaded once for the session; tests only read it."""
     from jaxstyle import inference
     return inference.load_pretrained()
+
+
+class CliResult(NamedTuple):
+    returncode: int
+    stdout: str
+    stderr: str
+
+
+@pytest.fixture
+def cli(capsys):
+    """Runs the command line in this process (compiled functions are shared between tests)."""
+    from jaxstyle.cli import main
+
+    def run(*args) -> CliResult:
+        capsys.readouterr()
+        code = main([str(a) for a in args])
+        out = capsys.readouterr()
+        return CliResult(code, out.out, out.err)
+    return run

@@ -387,6 +387,14 @@ def _tiny_eval_config():
     return cfg
 
 
+def _tiny_context(workdir, cache, folder) -> protocol.Context:
+    """The protocol's context of a run on the tiny data, with the module's evaluators."""
+    run = inference.load_run(workdir)
+    ds = inference.load_dataset(run, str(cache))
+    cfg = _tiny_eval_config()
+    return protocol.Context(run, ds, evaluators.get_evaluators(ds, cfg, folder, False), cfg)
+
+
 @pytest.fixture(scope="module")
 def tiny_run(tiny_run, tmp_path_factory):
     """This module's own copy of the session's tiny run (conftest): evaluating it writes into it."""
@@ -742,10 +750,8 @@ def test_style_codes_and_content_features_are_computed_once_per_window(tiny_run,
 def test_each_transfer_pair_is_stylized_and_scored_once_per_evaluation(evaluated, tiny_run, monkeypatch):
     workdir, cache = tiny_run
     _, folder = evaluated
-    run = inference.load_run(workdir)
-    ds = inference.load_dataset(run, str(cache))
-    cfg = _tiny_eval_config()
-    ctx = protocol.Context(run, ds, evaluators.get_evaluators(ds, cfg, folder, False), cfg)
+    ctx = _tiny_context(workdir, cache, folder)
+    run, ds = ctx.run, ctx.ds
     stylize, stylized = protocol.stylize_pairs, []
 
     def counted(ctx, content, ref, named=False, size=None):
@@ -798,11 +804,9 @@ def test_a_prototype_run_also_gets_the_style_named_row(evaluated, tiny_run, tmp_
     _, folder = evaluated
     workdir = tmp_path / "prototype"
     train(tiny_config(tiny_run.cache, **{"model.style_pool": "prototype", "loss.style_class": 1.0}), workdir)
-    run = inference.load_run(workdir)
+    ctx = _tiny_context(workdir, tiny_run.cache, folder)
+    run, ds, cfg = ctx.run, ctx.ds, ctx.cfg
     assert run.codes_per_style
-    ds = inference.load_dataset(run, str(tiny_run.cache))
-    cfg = _tiny_eval_config()
-    ctx = protocol.Context(run, ds, evaluators.get_evaluators(ds, cfg, folder, False), cfg)
     content, ref, target = protocol.transfer_pairs(ds, np.random.default_rng(1000), 16)
     named = protocol.stylize_pairs(ctx, content, ref, named=True)
     want = run.inject(ctx.motion(content), run.style_code(None, labels=ds.style[ref]), ds.mask[content])
@@ -832,10 +836,8 @@ def test_table_1_reads_training_windows_and_held_out_validation_windows_in_disjo
                                                                                            monkeypatch):
     workdir, cache = tiny_run
     _, folder = evaluated
-    run = inference.load_run(workdir)
-    ds = inference.load_dataset(run, str(cache))
-    cfg = _tiny_eval_config()
-    ctx = protocol.Context(run, ds, evaluators.get_evaluators(ds, cfg, folder, False), cfg)
+    ctx = _tiny_context(workdir, cache, folder)
+    ds, cfg = ctx.ds, ctx.cfg
     motions, codes = [], []
     motion, style_codes = protocol.Context.motion, protocol.Context.style_codes
     monkeypatch.setattr(protocol.Context, "motion", lambda self, i: motions.append(np.asarray(i)) or motion(self, i))
@@ -861,10 +863,8 @@ def test_table_1_reads_training_windows_and_held_out_validation_windows_in_disjo
 def test_table_2s_real_distance_is_one_half_of_the_contents_against_the_other(evaluated, tiny_run):
     workdir, cache = tiny_run
     _, folder = evaluated
-    run = inference.load_run(workdir)
-    ds = inference.load_dataset(run, str(cache))
-    cfg = _tiny_eval_config()
-    ctx = protocol.Context(run, ds, evaluators.get_evaluators(ds, cfg, folder, False), cfg)
+    ctx = _tiny_context(workdir, cache, folder)
+    ds, cfg = ctx.ds, ctx.cfg
     rows, _ = protocol.transfer_replication(ctx, 0)
     rng = np.random.default_rng(1000)  # the replication's draws, in its order
     content, ref, _ = protocol.transfer_pairs(ds, rng, cfg.transfer_contents)
@@ -910,10 +910,8 @@ def test_the_default_strength_and_weights_keep_the_settings_key_of_earlier_metri
 def test_deterministic_evaluators_score_each_real_window_once_per_evaluation(evaluated, tiny_run, monkeypatch):
     workdir, cache = tiny_run
     _, folder = evaluated
-    cfg = _tiny_eval_config()
-    run = inference.load_run(workdir)
-    ds = inference.load_dataset(run, str(cache))
-    ctx = protocol.Context(run, ds, evaluators.get_evaluators(ds, cfg, folder, False), cfg)
+    ctx = _tiny_context(workdir, cache, folder)
+    ds = ctx.ds
     rows = []
     predict = evaluators.Evaluator.predict
 

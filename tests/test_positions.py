@@ -12,7 +12,6 @@ import pytest
 from cmu_smpl import humanml3d_from_cmu
 from conftest import data_dir
 from jaxstyle import bvh, positions, retarget, skeleton, transfer
-from jaxstyle.cli import main
 
 # HumanML3D's kinematic chains (its paramUtil.t2m_kinematic_chain): an independent statement of the SMPL tree.
 T2M_CHAINS = [[0, 2, 5, 8, 11], [0, 1, 4, 7, 10], [0, 3, 6, 9, 12, 15], [9, 14, 17, 19, 21], [9, 13, 16, 18, 20]]
@@ -24,16 +23,6 @@ def walk_npy(tmp_path_factory):
     path = tmp_path_factory.mktemp("humanml3d") / "walk.npy"
     np.save(path, humanml3d_from_cmu(data_dir("cmu") / "02_01.bvh").astype(np.float32))
     return path
-
-
-@pytest.fixture
-def cli(capsys):
-    def run(*args):
-        capsys.readouterr()
-        code = main([str(a) for a in args])
-        out = capsys.readouterr()
-        return code, out.out, out.err
-    return run
 
 
 def test_the_smpl_tree_is_humanml3ds():

@@ -13,7 +13,6 @@ import pytest
 
 from conftest import REPO, data_dir, scaled_segments
 from jaxstyle import bvh, kinematics, retarget, skeleton, transfer
-from jaxstyle.cli import main
 from jaxstyle.data import preprocess, synthetic
 from jaxstyle.training.run_files import RunError
 
@@ -222,24 +221,6 @@ def clips(tmp_path_factory):
         paths[style] = folder / f"{style}_{action}.bvh"
         bvh.write(paths[style], _synthetic_motion(action, style, fps=fps))
     return paths
-
-
-@dataclasses.dataclass
-class _Result:
-    returncode: int
-    stdout: str
-    stderr: str
-
-
-@pytest.fixture
-def cli(capsys):
-    """Runs the command line in this process (compiled functions are shared between tests)."""
-    def run(*args):
-        capsys.readouterr()
-        code = main([str(a) for a in args])
-        out = capsys.readouterr()
-        return _Result(code, out.out, out.err)
-    return run
 
 
 def test_python_dash_m_entry_point_runs(tmp_path):
