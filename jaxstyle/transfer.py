@@ -228,7 +228,11 @@ def blend(pieces: np.ndarray, lengths: np.ndarray, starts: np.ndarray, frames: i
 
 def reference_code(run: Run, clip: Clip, body: retarget.Body) -> np.ndarray:
     """The style code [21, D] of a reference clip: the mean of the codes of its windows."""
-    positions = model_frame(run, clip, body).to_model(clip.positions)
+    return positions_code(run, model_frame(run, clip, body).to_model(clip.positions))
+
+
+def positions_code(run: Run, positions: np.ndarray) -> np.ndarray:
+    """The style code [21, D] of a model-frame clip [F, 21, 3]: the mean of the codes of its windows."""
     windows, lengths, _, _ = placed_windows(positions, run.window, max(1, run.window // 2))
     mask = preprocess.length_mask(lengths, run.window)
     codes = batching.over_batches(run.style_code, run.normalize(windows), mask, size=WINDOWS_PER_CALL)
@@ -364,22 +368,24 @@ def stylize(run: Run, content: Clip, style: Clip | str | StyleCode,
     strength = check_strength(strength)
     body = training_body(run)
     frame = model_frame(run, content, body)
-    code = style_code(run, style, body)
-    if strength != 1.0:
-        if run.label_conditioned:
-            raise TransferError(f"strength {strength:g} moves from the content's own style code, which this "
-                                "label-conditioned stylizer cannot read; use strength 1")
-        code = strengthened(reference_code(run, content, body), code, strength)
     model_content = frame.to_model(content.positions)
     check_domain(run, model_content, content.path)
-    model_result = stylize_positions(run, model_content, code)
-    result = frame.from_model(model_result)
-    views = {"content": model_content / frame.scale, "result": model_result / frame.scale}
+    views = {"content": model_content / frame.scale}
     if isinstance(style, Clip):
         model_reference = model_frame(run, style, body).to_model(style.positions)
         check_domain(run, model_reference, style.path)
         views["reference"] = model_reference / frame.scale
-    return result, views
+        code = positions_code(run, model_reference)
+    else:
+        code = style_code(run, style, body)
+    if strength != 1.0:
+        if run.label_conditioned:
+            raise TransferError(f"strength {strength:g} moves from the content's own style code, which this "
+                                "label-conditioned stylizer cannot read; use strength 1")
+        code = strengthened(positions_code(run, model_content), code, strength)
+    model_result = stylize_positions(run, model_content, code)
+    views["result"] = model_result / frame.scale
+    return frame.from_model(model_result), views
 
 
 def generate(run: Run, action: str, style: Clip | str | StyleCode | None, n: int, seed: int,
