@@ -287,7 +287,7 @@ def load_run(workdir: str | pathlib.Path, step: int | None = None, weights: str 
     `weights` "average" takes the running average of the weights where the run kept one (train.ema), else the step's
     own; "last" always the step's own.
     """
-    from jaxstyle.training.checkpoint import Checkpoints  # orbax: only runs read from checkpoints need it
+    from jaxstyle.training.checkpoint import Checkpoints, on_one_device  # orbax: only runs read from checkpoints need it
     from jaxstyle.training.steps import make_optimizer
 
     workdir = pathlib.Path(workdir)
@@ -316,7 +316,7 @@ def load_run(workdir: str | pathlib.Path, step: int | None = None, weights: str 
             raise RunError(f"{workdir}: holds no finished checkpoint")
         try:
             trees = {b: {"params": a, "opt_state": jax.eval_shape(tx.init, a)} for b, a in abstracts.items()}
-            restored = ckpt.restore(step, ckpt.restore_target(step, trees))
+            restored = ckpt.restore(step, on_one_device(ckpt.restore_target(step, trees)))
         except Exception as e:  # orbax raises several types for a tree that does not fit
             raise RunError(f"{ckpt_dir / str(step)}: the checkpoint does not match its config.json "
                            f"({type(e).__name__}: {str(e)[:200]})") from None

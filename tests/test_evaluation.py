@@ -626,26 +626,25 @@ def test_train_py_then_eval_py_compare_reuse_and_fresh(evaluated, tiny_run, tmp_
     assert checked >= 2, rows
     assert f"over all {len(family)} tests" in proc.stdout and report.SCOPE_CHECKPOINTS in proc.stdout
     assert f"n/a ({_fmd_reason(ours)[0]})" in proc.stdout  # the FMD cells of the printed tables
-    # eval.py again: its own metrics.json is current now and is reused; --fresh recomputes it
+    # groups of runs (both metrics.json current now, so reused): the group tables and Welch's t over the runs
     first_time = (other / "metrics.json").stat().st_mtime_ns
-    again = _eval_py("--ckpt", other, *flags)
-    assert again.returncode == 0 and (other / "metrics.json").stat().st_mtime_ns == first_time
-    assert "using its metrics.json" in again.stderr
+    markdown = tmp_path / "tables.md"
+    group = _eval_py("--ckpt", f"{other},{base}", "--compare", f"{base},{other}", "--markdown", markdown, *flags)
+    assert group.returncode == 0, group.stderr[-3000:]
+    assert group.stderr.count("using its metrics.json") == 4  # each run of each group
+    assert (other / "metrics.json").stat().st_mtime_ns == first_time and (base / "metrics.json").read_text() == saved_base
+    assert "2 training runs, each the mean of its 2 replications" in group.stdout
+    assert "Welch's t over training runs (2 and 2 runs)" in group.stdout and report.SCOPE_RUNS in group.stdout
+    sra = [ours["transfer"]["model"]["sra"]["mean"], theirs["transfer"]["model"]["sra"]["mean"]]
+    assert f"{100 * np.mean(sra):.2f} ± {100 * 1.96 * np.std(sra) / np.sqrt(2):.2f}" in group.stdout
+    assert "**Tables 3-4" in markdown.read_text() and "| Ours |" in markdown.read_text()
+    # --fresh recomputes a current metrics.json, to the same figures
     fresh = _eval_py("--ckpt", other, "--fresh", *flags)
     assert fresh.returncode == 0, fresh.stderr[-3000:]
     assert (other / "metrics.json").stat().st_mtime_ns != first_time
     recomputed = json.loads((other / "metrics.json").read_text())
     for section in ("generation", "transfer"):  # as JSON text: an unavailable mean is NaN, unequal to itself
         assert json.dumps(recomputed[section], sort_keys=True) == json.dumps(ours[section], sort_keys=True)
-    # groups of runs (both metrics.json current, so reused): the group tables and Welch's t over the runs
-    markdown = tmp_path / "tables.md"
-    group = _eval_py("--ckpt", f"{other},{base}", "--compare", f"{base},{other}", "--markdown", markdown, *flags)
-    assert group.returncode == 0, group.stderr[-3000:]
-    assert "2 training runs, each the mean of its 2 replications" in group.stdout
-    assert "Welch's t over training runs (2 and 2 runs)" in group.stdout and report.SCOPE_RUNS in group.stdout
-    sra = [ours["transfer"]["model"]["sra"]["mean"], theirs["transfer"]["model"]["sra"]["mean"]]
-    assert f"{100 * np.mean(sra):.2f} ± {100 * 1.96 * np.std(sra) / np.sqrt(2):.2f}" in group.stdout
-    assert "**Tables 3-4" in markdown.read_text() and "| Ours |" in markdown.read_text()
     mixed = _eval_py("--ckpt", f"{other},{base}", "--compare", base, *flags)
     assert mixed.returncode != 0 and "Traceback" not in mixed.stderr
     assert mixed.stderr.strip().splitlines()[-1] == (
@@ -796,7 +795,7 @@ def test_transfer_strength_blends_each_contents_own_code_with_the_references(tin
         runner.evaluate(workdir, cfg, cache_dir=str(cache), progress=False, write=False)
 
 
-def test_a_prototype_run_also_gets_the_style_named_row(evaluated, tiny_run, tmp_path):
+def test_a_prototype_run_also_gets_the_style_named_row(evaluated, tiny_run, tmp_path, monkeypatch):
     # A run with a learned code per style: Table 2 adds the transfer with each reference's style named
     # (its table row), next to the paper's row that reads the code from the reference.
     from jaxstyle.training import train
@@ -807,29 +806,28 @@ def test_a_prototype_run_also_gets_the_style_named_row(evaluated, tiny_run, tmp_
     ctx = _tiny_context(workdir, tiny_run.cache, folder)
     run, ds, cfg = ctx.run, ctx.ds, ctx.cfg
     assert run.codes_per_style
-    content, ref, target = protocol.transfer_pairs(ds, np.random.default_rng(1000), 16)
+    content, ref, target = protocol.transfer_pairs(ds, np.random.default_rng(1000), 16)  # replication 0's pairs
     named = protocol.stylize_pairs(ctx, content, ref, named=True)
     want = run.inject(ctx.motion(content), run.style_code(None, labels=ds.style[ref]), ds.mask[content])
     np.testing.assert_allclose(named, want, **_SAME_WINDOWS)
     assert not np.allclose(named, protocol.stylize_pairs(ctx, content, ref), atol=1e-3)
 
-    rows, _ = protocol.transfer_replication(ctx, 0)
-    assert sorted(rows) == ["model", "named", "no_transfer", "real", "references"]
-    _, logits = ctx.predict("stgcn_style", named, ds.lengths[content], jax.random.key(0))
-    assert rows["named"]["sra"] == pytest.approx(np.mean(logits.argmax(-1) == target))
     kwargs = dict(cache_dir=str(tiny_run.cache), evaluators_dir=str(folder), progress=False)
     results = runner.evaluate(workdir, cfg, **kwargs)
+    assert sorted(results["transfer"]) == ["model", "named", "no_transfer", "real", "references"]
+    _, logits = ctx.predict("stgcn_style", named, ds.lengths[content], jax.random.key(0))
+    assert results["transfer"]["named"]["sra"]["values"][0] == pytest.approx(np.mean(logits.argmax(-1) == target))
+    assert len(results["transfer"]["named"]["sra"]["values"]) == cfg.replications
     table = report.tables(results)
     assert report.NAMED_ROW in table and "the paper's protocol reads the code from the reference" in table
-    assert len(results["transfer"]["named"]["sra"]["values"]) == cfg.replications
     # A metrics.json from before the row existed is not current for such a run: it is computed again.
     saved = json.loads((workdir / "metrics.json").read_text())
-    assert runner.load_or_evaluate(workdir, cfg, **kwargs) == saved
+    assert runner.is_current(saved, run, cfg) and runner.load_or_evaluate(workdir, cfg, **kwargs) == saved
     del saved["transfer"]["named"]
+    assert not runner.is_current(saved, run, cfg)
     (workdir / "metrics.json").write_text(json.dumps(saved))
-    again = runner.load_or_evaluate(workdir, cfg, **kwargs)
-    for metric in ("cra", "sra"):  # (the FMD is unavailable at this size: NaN, which equals nothing)
-        assert again["transfer"]["named"][metric] == results["transfer"]["named"][metric]
+    monkeypatch.setattr(runner, "evaluate", lambda *args, **kw: "evaluated again")
+    assert runner.load_or_evaluate(workdir, cfg, **kwargs) == "evaluated again"
 
 
 def test_table_1_reads_training_windows_and_held_out_validation_windows_in_disjoint_halves(evaluated, tiny_run,

@@ -316,6 +316,22 @@ def test_the_distributed_setting_is_off_auto_or_a_coordinator_with_the_process_c
             parse(bad)
 
 
+def test_a_run_trained_on_two_devices_loads_on_one(tiny_run):
+    """A checkpoint saved sharded over two devices (a two-GPU machine) is read on a machine with one."""
+    if len(jax.devices()) < 2:
+        pytest.skip("needs two devices to train the run on")
+    flags = os.environ.get("XLA_FLAGS", "").replace("device_count=2", "device_count=1")
+    code = ("import sys, jax, numpy as np; from jaxstyle import inference; run = inference.load_run(sys.argv[1]); "
+            "print(len(jax.devices()), run.step, repr(sum(float(np.abs(np.asarray(x)).sum()) "
+            "for x in jax.tree.leaves(run.params))))")
+    proc = subprocess.run([sys.executable, "-c", code, str(tiny_run.workdir)], capture_output=True, text=True,
+                          cwd=REPO, env={**os.environ, "XLA_FLAGS": flags}, timeout=240)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    here = inference.load_run(tiny_run.workdir)
+    total = sum(float(np.abs(np.asarray(x)).sum()) for x in jax.tree.leaves(here.params))
+    assert proc.stdout.split() == ["1", str(here.step), repr(total)]
+
+
 def test_two_process_data_parallel_step_matches_one_process(tmp_path):
     """The multi-host path on one machine: two CPU processes joined by jax.distributed (gloo)."""
     port = _free_port()

@@ -56,13 +56,15 @@ def evaluators_directory(run: inference.Run, ds, cfg, cache_dir: str | None = No
 
 
 def evaluate(ckpt: str | pathlib.Path, cfg, cache_dir: str | None = None, data_dir: str | None = None,
-             evaluators_dir: str | None = None, progress: bool = True, write: bool = True) -> dict[str, Any]:
-    """Runs the protocol on a checkpoint directory; returns (and writes) the results."""
+             evaluators_dir: str | None = None, progress: bool = True, write: bool = True,
+             run: inference.Run | None = None) -> dict[str, Any]:
+    """Runs the protocol on a checkpoint directory (`run`: the run already loaded from it with cfg.weights);
+    returns (and writes) the results."""
     quiet_libraries()
     protocol.strength(cfg)  # a bad setting ends here, before any evaluator is trained
     ckpt = pathlib.Path(ckpt)
     start = time.perf_counter()
-    run = inference.load_run(ckpt, weights=cfg.weights)
+    run = run or inference.load_run(ckpt, weights=cfg.weights)
     ds = inference.load_dataset(run, cache_dir, data_dir)
     if len(ds.val_indices) == 0:
         raise RunError(f"{ckpt}: the run's split has no validation windows; nothing to evaluate on")
@@ -165,21 +167,27 @@ def _examples(ctx: protocol.Context, path: pathlib.Path, count: int) -> None:
                        suptitle="SYNTHETIC DATA" if ds.spec.dataset == "synthetic" else "")
 
 
+def is_current(previous: dict[str, Any], run: inference.Run, cfg) -> bool:
+    """Whether a metrics.json's results are those an evaluation of `run` with `cfg` would compute now: the same
+    step, settings and protocol version, and every row the run gets (a run with the "named" transfer row: older
+    metrics.json files lack it)."""
+    rows_missing = bool(protocol.has_named_row(run) and previous.get("transfer")
+                        and "named" not in previous["transfer"])
+    return (previous.get("eval_settings") == eval_settings_key(cfg) and previous.get("step") == run.step
+            and previous.get("protocol") == protocol.VERSION and not rows_missing)
+
+
 def load_or_evaluate(ckpt: str | pathlib.Path, cfg, reuse: bool = True, **kwargs) -> dict[str, Any]:
-    """The checkpoint's metrics.json when it is for the same step, settings and protocol version, else a fresh
-    evaluation."""
+    """The checkpoint's metrics.json when it is current (`is_current`), else a fresh evaluation."""
     path = pathlib.Path(ckpt) / "metrics.json"
+    run = None
     if reuse and path.is_file():
         try:
             previous = json.loads(path.read_text())
-            run = inference.load_run(ckpt)
-            # A run with the "named" transfer row: older metrics.json files lack it.
-            rows_missing = (protocol.has_named_row(run) and previous.get("transfer")
-                            and "named" not in previous["transfer"])
-            if (previous.get("eval_settings") == eval_settings_key(cfg) and previous.get("step") == run.step
-                    and previous.get("protocol") == protocol.VERSION and not rows_missing):
+            run = inference.load_run(ckpt, weights=cfg.weights)
+            if is_current(previous, run, cfg):
                 logging.info("%s: using its metrics.json (step %d, same settings)", ckpt, run.step)
                 return previous
         except (json.JSONDecodeError, RunError, KeyError):
             pass
-    return evaluate(ckpt, cfg, **kwargs)
+    return evaluate(ckpt, cfg, run=run, **kwargs)

@@ -25,6 +25,7 @@ class Checkpoints:
         # The handler named up front lets a fresh manager read a checkpoint's tree metadata (``entries``).
         self.manager = ocp.CheckpointManager(self.directory, options=options,
                                              item_handlers=ocp.StandardCheckpointHandler())
+        self._trees: dict[int, dict] = {}  # the tree metadata of each step read so far (orbax reads it slowly)
 
     def latest_step(self) -> int | None:
         return self.manager.latest_step()
@@ -32,9 +33,15 @@ class Checkpoints:
     def all_steps(self) -> list[int]:
         return list(self.manager.all_steps())
 
+    def _tree(self, step: int) -> dict:
+        """The tree metadata of the checkpoint of `step`."""
+        if step not in self._trees:
+            self._trees[step] = self.manager.item_metadata(step).tree
+        return self._trees[step]
+
     def entries(self, step: int) -> dict[str, set[str]]:
         """{branch: the names of its saved entries} of the checkpoint of `step`, read from its metadata."""
-        tree = self.manager.item_metadata(step).tree
+        tree = self._tree(step)
         return {branch: set(entry) for branch, entry in tree.items() if isinstance(entry, dict)}
 
     def restore_target(self, step: int, trees: dict) -> dict:
@@ -52,13 +59,14 @@ class Checkpoints:
         return target
 
     def save(self, step: int, state) -> None:
+        self._trees.pop(step, None)
         self.manager.save(step, args=ocp.args.StandardSave(state), force=True)
 
     def restore(self, step: int, target):
         """The state saved at `step`, with the structure, shapes and shardings of `target`. A checkpoint written
         before the stylizer was built from parts holds some of its parameters under other names
         (``LEGACY_PATHS``): it is read under those and handed back under today's."""
-        params = self.manager.item_metadata(step).tree.get("stylizer", {}).get("params", {})
+        params = self._tree(step).get("stylizer", {}).get("params", {})
         if not any(_get(params, old) is not None for _, old in LEGACY_PATHS):
             return self.manager.restore(step, args=ocp.args.StandardRestore(target))
         restored = self.manager.restore(step, args=ocp.args.StandardRestore(_moved(target, list(LEGACY_PATHS))))
@@ -67,6 +75,13 @@ class Checkpoints:
     def close(self) -> None:
         self.manager.wait_until_finished()
         self.manager.close()
+
+
+def on_one_device(tree):
+    """`tree`'s arrays or shapes as shapes placed on this process's first device: a restore target that reads a
+    checkpoint saved on any number of devices (one saved sharded over 2 GPUs, read on a laptop)."""
+    device = jax.sharding.SingleDeviceSharding(jax.local_devices()[0])
+    return jax.tree.map(lambda x: jax.ShapeDtypeStruct(x.shape, x.dtype, sharding=device), tree)
 
 
 def _get(tree, path: tuple[str, ...]):
