@@ -161,57 +161,38 @@ def test_sharded_step_equals_single_device_step(branch):
         np.testing.assert_allclose(m1[k], m2[k], rtol=1e-5, atol=1e-6)
 
 
-def test_a_chunk_of_steps_equals_the_single_steps_bit_for_bit():
-    cfg = ModelConfig(frames=8, dim=16, depth=1, heads=2, latent_dim=8)
-    tx = optax.adam(1e-3)
-    loss_cfg = LossConfig()
-    batches = [_batch(seed) for seed in range(3)]
-    singles = {}
-    for branch in state.BRANCHES:
-        graphdef, params = state.create(branch, cfg, 0)
-        step, opt_state = make_train_step(branch, graphdef, tx, loss_cfg), tx.init(params)
-        for s, batch in enumerate(batches, start=5):
-            key = jax.random.fold_in(state.branch_key(0, branch), s)
-            params, opt_state, metrics = step(params, opt_state, batch, key)
-        singles[branch] = (jax.device_get(params), jax.device_get(metrics))
-    graphdefs, train_state = {}, {}
-    for branch in state.BRANCHES:
-        graphdefs[branch], params = state.create(branch, cfg, 0)
-        train_state[branch] = {"params": params, "opt_state": tx.init(params)}
-    chunk = make_train_chunk(graphdefs, tx, loss_cfg, seed=0)
-    stacked = jax.tree.map(lambda *x: np.stack(x), *batches)
-    train_state, metrics = chunk(train_state, stacked, np.arange(5, 8, dtype=np.int32))
-    for branch, (params, last) in singles.items():
-        for a, b in zip(jax.tree.leaves(params), jax.tree.leaves(jax.device_get(train_state[branch]["params"]))):
-            np.testing.assert_array_equal(a, b)
-        for term, value in last.items():
-            assert np.asarray(metrics[branch][term]).shape == (3,)
-            np.testing.assert_array_equal(np.asarray(metrics[branch][term])[-1], value)
-
-
-def test_the_running_average_follows_the_steps_and_changes_none_of_them():
-    """train.ema 0.45 over steps 5, 6, 7: the old average keeps 6/15, 7/16 and then 0.45 of its weight."""
+def test_a_chunk_of_steps_equals_the_single_steps_and_its_running_average_follows_them():
+    """Steps 5, 6, 7 one by one, then as one chunk: the same weights and terms, bit for bit; and as one chunk with
+    train.ema 0.45, where the old average keeps 6/15, 7/16 and then 0.45 of its weight and the steps stay the same."""
     cfg = ModelConfig(frames=8, dim=16, depth=1, heads=2, latent_dim=8)
     tx, loss_cfg = optax.adam(1e-3), LossConfig()
     stacked = jax.tree.map(lambda *x: np.stack(x), *[_batch(seed) for seed in range(3)])
     steps = np.arange(5, 8, dtype=np.int32)
-    graphdefs, plain, averaged = {}, {}, {}
+    keeps = (6 / 15, 7 / 16, 0.45)
+    singles, expected, graphdefs, plain, averaged = {}, {}, {}, {}, {}
     for branch in state.BRANCHES:
+        graphdef, params = state.create(branch, cfg, 0)
+        step, opt_state = make_train_step(branch, graphdef, tx, loss_cfg), tx.init(params)
+        average = jax.device_get(params)
+        for i, keep in enumerate(keeps):  # the average worked out by hand from the weights of each step
+            key = jax.random.fold_in(state.branch_key(0, branch), int(steps[i]))
+            params, opt_state, metrics = step(params, opt_state, jax.tree.map(lambda a: a[i], stacked), key)
+            average = jax.tree.map(lambda a, p: keep * a + (1 - keep) * p, average, jax.device_get(params))
+        singles[branch], expected[branch] = (jax.device_get(params), jax.device_get(metrics)), average
         graphdefs[branch], params = state.create(branch, cfg, 0)
         plain[branch] = {"params": params, "opt_state": tx.init(params)}
         params = state.create(branch, cfg, 0)[1]  # fresh buffers: the chunks donate their state
         averaged[branch] = {"params": params, "opt_state": tx.init(params), "ema": start_average(params)}
-    start = jax.device_get({b: averaged[b]["params"] for b in state.BRANCHES})
-    one_step = make_train_chunk(graphdefs, tx, loss_cfg, seed=0)
-    expected, keeps = start, (6 / 15, 7 / 16, 0.45)
-    for i, keep in enumerate(keeps):  # the average worked out by hand from the weights of each step
-        plain, _ = one_step(plain, jax.tree.map(lambda a: a[i:i + 1], stacked), steps[i:i + 1])
-        now = jax.device_get({b: plain[b]["params"] for b in state.BRANCHES})
-        expected = jax.tree.map(lambda a, p: keep * a + (1 - keep) * p, expected, now)
+    plain, metrics = make_train_chunk(graphdefs, tx, loss_cfg, seed=0)(plain, stacked, steps)
     averaged, _ = make_train_chunk(graphdefs, tx, loss_cfg, seed=0, ema=0.45)(averaged, stacked, steps)
-    for branch in state.BRANCHES:
+    for branch, (params, last) in singles.items():
+        for a, b in zip(jax.tree.leaves(params), jax.tree.leaves(jax.device_get(plain[branch]["params"]))):
+            np.testing.assert_array_equal(a, b)
+        for term, value in last.items():
+            assert np.asarray(metrics[branch][term]).shape == (3,)
+            np.testing.assert_array_equal(np.asarray(metrics[branch][term])[-1], value)
         got = jax.device_get(averaged[branch])
-        for a, b in zip(jax.tree.leaves(now[branch]), jax.tree.leaves(got["params"])):
+        for a, b in zip(jax.tree.leaves(params), jax.tree.leaves(got["params"])):
             np.testing.assert_array_equal(a, b)  # the steps are the ones without an average
         for a, b in zip(jax.tree.leaves(expected[branch]), jax.tree.leaves(got["ema"])):
             np.testing.assert_allclose(b, a, rtol=1e-5, atol=1e-7)
