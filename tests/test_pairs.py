@@ -1,5 +1,7 @@
 """Paired windows (the same content in another style) and the restyle losses that use them."""
 
+import functools
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -127,30 +129,40 @@ def _batch(b=8, t=8, seed=0):
             "target_valid": jnp.asarray([True, False] * (b // 2))}
 
 
+# Jitted: one program per network and loss weights (op by op, these tiny networks take several times longer).
+_stylizer_loss = jax.jit(stylizer_loss, static_argnums=(0, 4))
+_loss_grad = jax.jit(jax.grad(lambda params, graphdef, batch, cfg: stylizer_loss(graphdef, params, batch,
+                                                                                 jax.random.key(0), cfg)[0]),
+                     static_argnums=(1, 3))
+
+
+@functools.partial(jax.jit, static_argnums=0)
+def _restyled_and_cycled(graphdef, params, x, m):
+    """Each window's code, the window restyled with its cross partner's code, and the code read from that."""
+    from flax import nnx
+    model = nnx.merge(graphdef, params)
+    code = model.style_code(model.style_features(x, m), m)
+    restyled = model.inject(model.content_features(x, m), code[cross_partner(x.shape[0])], m)
+    return code, restyled, model.style_code(model.style_features(restyled, m), m)
+
+
 def test_pair_term_is_the_restyled_window_against_its_valid_targets():
     cfg = ModelConfig(frames=8, dim=16, depth=1, heads=2, latent_dim=8)
     graphdef, params = state.create("stylizer", cfg, 0)
     batch = _batch()
     loss_cfg = LossConfig(pair=1.0, style_cycle=1.0, velocity=0.0)
-    total, terms = stylizer_loss(graphdef, params, batch, jax.random.key(0), loss_cfg)
-    from flax import nnx
-    model = nnx.merge(graphdef, params)
-    x, m = batch["motion"], batch["mask"]
-    code = model.style_code(model.style_features(x, m), m)
-    restyled = model.inject(model.content_features(x, m), code[np.asarray(cross_partner(8))], m)
+    total, terms = _stylizer_loss(graphdef, params, batch, jax.random.key(0), loss_cfg)
+    code, restyled, cycled = map(np.asarray, _restyled_and_cycled(graphdef, params, batch["motion"], batch["mask"]))
     valid = np.asarray(batch["target_valid"])
-    expected = np.mean(np.square(np.asarray(restyled)[valid] - np.asarray(batch["target"])[valid]))
+    expected = np.mean(np.square(restyled[valid] - np.asarray(batch["target"])[valid]))
     np.testing.assert_allclose(float(terms["pair"]), expected, rtol=1e-5)
     assert np.asarray(batch["style"])[np.asarray(partner_in_square(8))].tolist() == \
         np.asarray(batch["style"])[np.asarray(cross_partner(8))].tolist()
-    cycled = model.style_code(model.style_features(restyled, m), m)
     np.testing.assert_allclose(float(terms["style_cycle"]),
-                               np.mean(np.square(np.asarray(cycled) - np.asarray(code[np.asarray(cross_partner(8))]))),
-                               rtol=1e-5)
+                               np.mean(np.square(cycled - code[np.asarray(cross_partner(8))])), rtol=1e-5)
     # No valid target: the pair term is zero and so is its gradient.
     none = {**batch, "target_valid": jnp.zeros(8, bool)}
-    grads = jax.grad(lambda p: stylizer_loss(graphdef, p, none, jax.random.key(0),
-                                             LossConfig(recon=0.0, style_con=0.0, content_con=0.0, pair=1.0))[0])(params)
+    grads = _loss_grad(params, graphdef, none, LossConfig(recon=0.0, style_con=0.0, content_con=0.0, pair=1.0))
     assert all(float(jnp.abs(g).max()) == 0.0 for g in jax.tree.leaves(grads))
 
 
@@ -163,7 +175,7 @@ def test_label_conditioned_stylizer_takes_its_code_from_the_style_label():
     assert style_code.per_style(cfg) and model.style_code.table[...].shape == (8, 21, 16)
     batch = _batch()
     x, m = batch["motion"], batch["mask"]
-    _, terms = stylizer_loss(graphdef, params, batch, jax.random.key(0), LossConfig(pair=1.0, velocity=0.0))
+    _, terms = _stylizer_loss(graphdef, params, batch, jax.random.key(0), LossConfig(pair=1.0, velocity=0.0))
     code = model.style_code.table[...][batch["style"]]
     expected = np.mean(np.square(np.asarray(model.inject(model.content_features(x, m), code, m)) - np.asarray(x)))
     np.testing.assert_allclose(float(terms["recon"]), expected, rtol=1e-5)
@@ -187,7 +199,7 @@ def test_output_residual_stylizer_starts_from_the_content():
     model.style_injector.out.kernel[...] = jnp.zeros_like(model.style_injector.out.kernel[...])
     model.style_injector.out.bias[...] = jnp.zeros_like(model.style_injector.out.bias[...])
     np.testing.assert_allclose(model.inject(cf, code[::-1], m), x, atol=1e-6)  # ... to the content itself
-    _, terms = stylizer_loss(graphdef, params, batch, jax.random.key(0), LossConfig(content_pre=1.0, pair=1.0))
+    _, terms = _stylizer_loss(graphdef, params, batch, jax.random.key(0), LossConfig(content_pre=1.0, pair=1.0))
     assert all(np.isfinite(float(v)) for v in terms.values())
 
 
@@ -230,11 +242,11 @@ def test_prototype_code_is_the_style_table_mixed_by_the_classifiers_probabilitie
     np.testing.assert_allclose(model.style_code(sf, m), np.einsum("bs,sjd->bjd", weights, table), rtol=1e-5, atol=1e-6)
     # loss.style_class is the classifier's cross-entropy against the windows' style labels
     loss_cfg = LossConfig(recon=0.0, style_con=0.0, content_con=0.0, style_class=2.0)
-    total, terms = jax.jit(stylizer_loss, static_argnums=(0, 4))(graphdef, params, batch, jax.random.key(0), loss_cfg)
+    total, terms = _stylizer_loss(graphdef, params, batch, jax.random.key(0), loss_cfg)
     expected = -np.mean(np.log(weights)[np.arange(8), np.asarray(style)])
     np.testing.assert_allclose(float(terms["style_class"]), expected, rtol=1e-5)
     np.testing.assert_allclose(float(total), 2.0 * expected, rtol=1e-5)
-    grads = jax.grad(lambda p: stylizer_loss(graphdef, p, batch, jax.random.key(0), loss_cfg)[0])(params)
+    grads = _loss_grad(params, graphdef, batch, loss_cfg)
     assert float(jnp.abs(grads["style_code"]["classifier"]["kernel"][...]).max()) > 0
     assert max(float(jnp.abs(g).max()) for g in jax.tree.leaves(grads["style_extractor"])) > 0
     # the code lies in the span of the table whatever the reference: a table of zeros gives zeros
@@ -254,13 +266,13 @@ def test_teacher_code_trains_with_the_labels_table_row_and_leaves_the_classifier
     cf = model.content_features(x, m)
     for share in (1.0, 0.25):
         loss_cfg = LossConfig(style_con=0.0, content_con=0.0, velocity=0.0, teacher_code=share)
-        _, terms = stylizer_loss(graphdef, params, batch, jax.random.key(0), loss_cfg)
+        _, terms = _stylizer_loss(graphdef, params, batch, jax.random.key(0), loss_cfg)
         code = share * model.style_code.rows(batch["style"]) + (1 - share) * model.style_code(model.style_features(x, m), m)
         expected = losses.reconstruction(model.inject(cf, code, m), x, m)
         np.testing.assert_allclose(float(terms["recon"]), float(expected), rtol=1e-5)
     # at 1 the reconstruction does not reach the classifier: only loss.style_class trains it
     loss_cfg = LossConfig(style_con=0.0, content_con=0.0, teacher_code=1.0)
-    grads = jax.grad(lambda p: stylizer_loss(graphdef, p, batch, jax.random.key(0), loss_cfg)[0])(params)
+    grads = _loss_grad(params, graphdef, batch, loss_cfg)
     assert float(jnp.abs(grads["style_code"]["classifier"]["kernel"][...]).max()) == 0.0
     assert float(jnp.abs(grads["style_code"]["table"][...]).max()) > 0
 
