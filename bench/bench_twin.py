@@ -2,11 +2,14 @@
 
     nice -n 19 python bench/bench_twin.py [--repeats 5] [--quick] [--compile] [--json PATH]
     nice -n 19 python bench/bench_twin.py --blocks   # each block kind alone, forward + backward
+    BENCH_THREADS=1 taskset -c 0 python bench/bench_twin.py --quick   # both frameworks on one core
 
 Both train steps (forward, backward, global-norm clipping, Adam) of each branch,
 JAX and torch timed in turn, alternating which runs first, so that the load of
 a shared machine falls on both alike; the medians give samples/s and the ratio
-jax/torch. Sizes: the paper's (batch 20, 32 frames, D 64, L 2) and batch 80 /
+jax/torch, with each side's fastest step, the interquartile range of its steps and
+the cores it kept busy over the timed steps (each thread's CPU time from
+/proc/self/task, compile and warm-up left out). Sizes: the paper's (batch 20, 32 frames, D 64, L 2) and batch 80 /
 64 frames (--quick: the paper's only). For each JAX step: its FLOPs from XLA's
 cost analysis and the achieved FLOP/s as a share of this CPU's float32 peak
 (lscpu: cores x clock x FMA lanes; the assumption is printed). --compile adds a
@@ -17,6 +20,7 @@ sizes (float32, eager torch). Prints figures; asserts nothing about time.
 
 import argparse
 import json
+import os
 import pathlib
 import re
 import statistics
@@ -28,7 +32,7 @@ import jax.numpy as jnp
 import numpy as np
 import torch
 import torch_twin as twin
-from common import random_batch
+from common import random_batch, thread_cpu_seconds
 
 from jaxstyle.config import base_config
 from jaxstyle.models import ModelConfig
@@ -36,7 +40,7 @@ from jaxstyle.training import state
 from jaxstyle.training.losses_config import LossConfig
 from jaxstyle.training.steps import make_optimizer, make_train_step
 
-THREADS = 2
+THREADS = int(os.environ.get("BENCH_THREADS", 2))  # torch's threads; 1 with `taskset -c 0` for one core
 PAPER, LARGE = (20, 32), (80, 64)
 
 
@@ -103,6 +107,28 @@ def torch_side(branch: str, model_cfg, loss_cfg, train_cfg, data: dict, compile_
     return run, time.perf_counter() - t0
 
 
+class CoreUse:
+    """A run(i) function that also adds up each thread's CPU seconds over its calls (``common.thread_cpu_seconds``),
+    so that the cores it keeps busy are read over the timed steps alone, compile and warm-up left out."""
+
+    def __init__(self, run):
+        self.run, self.wall, self.cpu = run, 0.0, {}
+
+    def __call__(self, i: int) -> float:
+        before = thread_cpu_seconds()
+        seconds = self.run(i)
+        after = thread_cpu_seconds()
+        self.wall += seconds
+        for tid, total in after.items():
+            self.cpu[tid] = self.cpu.get(tid, 0.0) + total - before.get(tid, 0.0)
+        return seconds
+
+    def cores_busy(self) -> tuple[float, list[float]]:
+        """(CPU seconds / wall seconds of all threads, of each busy thread from the busiest)."""
+        busy = sorted((c / self.wall for c in self.cpu.values() if c > 0), reverse=True)
+        return sum(busy), busy
+
+
 BLOCKS = ("SA", "TA", "SAIN", "TAIN", "TADA", "SADA")
 
 
@@ -162,13 +188,18 @@ def _cost(compiled) -> dict:
     return cost[0] if isinstance(cost, (list, tuple)) else cost
 
 
-def interleaved(runs: dict, repeats: int) -> dict:
-    """Median seconds of each run, the runs taking turns (the order rotating every repeat)."""
+def interleaved(runs: dict, repeats: int, spread: dict | None = None) -> dict:
+    """Median seconds of each run, the runs taking turns (the order rotating every repeat); `spread`, when given,
+    receives each run's (fastest, interquartile range) in seconds."""
     names, times = list(runs), {name: [] for name in runs}
     for r in range(repeats):
         for k in range(len(names)):
             name = names[(r + k) % len(names)]
             times[name].append(runs[name](r))
+    if spread is not None:
+        for name, t in times.items():
+            q = statistics.quantiles(t, n=4) if len(t) >= 2 else [t[0], t[0], t[0]]
+            spread[name] = (min(t), q[2] - q[0])
     return {name: statistics.median(t) for name, t in times.items()}
 
 
@@ -190,7 +221,9 @@ def measure(branch: str, batch: int, frames: int, args, peak: float, cores: int)
                   f"{str(error).splitlines()[0][:200]}", flush=True)
             continue
         run_jax(-1)  # warm-up
-        median = interleaved({"jax": run_jax, "torch": run_torch}, args.repeats)
+        use = {"jax": CoreUse(run_jax), "torch": CoreUse(run_torch)}
+        spread = {}
+        median = interleaved(use, args.repeats, spread)
         rate = {side: batch / s for side, s in median.items()}
         share = flops / median["jax"] / peak
         # Per CPU second the step got (load-independent, unlike the wall clock): share of one core's peak.
@@ -199,6 +232,12 @@ def measure(branch: str, batch: int, frames: int, args, peak: float, cores: int)
               f"{rate['jax'] / rate['torch']:7.2f}  {flops / 1e9:8.2f} {flops / median['jax'] / 1e9:8.1f} "
               f"{100 * share:6.1f}%  {flops / moved:5.1f} FLOP/B  {100 * cpu_share:.1f}% per CPU-s  compile {compile_s:.1f} s / torch first step "
               f"{first_s:.1f} s", flush=True)
+        for side in ("jax", "torch"):
+            fastest, iqr = spread[side]
+            total, threads = use[side].cores_busy()
+            print(f"{'':9s} {'':5s} {'':6s}  {side + ':':24s} fastest {batch / fastest:.1f} samples/s, IQR "
+                  f"{1e3 * iqr:.0f} ms of {1e3 * median[side]:.0f} ms; {total:.2f} cores busy over the timed steps "
+                  f"(per thread: {', '.join(f'{b:.2f}' for b in threads[:6])})", flush=True)
         out[label] = rate
     return out
 
@@ -213,9 +252,13 @@ def main():
     parser.add_argument("--blocks", action="store_true",
                         help="instead: forward + backward of each block kind alone, at the paper's sizes")
     parser.add_argument("--json", type=pathlib.Path, help="write the paper-size float32 samples/s here")
+    parser.add_argument("--peak", type=float, help="the peak to read the FLOP/s against, GFLOP/s: the best "
+                                                   "2-thread rate of bench/bench_peak.py (default: lscpu's nominal)")
     args = parser.parse_args()
     torch.set_num_threads(THREADS)
     peak, cores, how = cpu_peak()
+    if args.peak:
+        peak, how = args.peak * 1e9, f"{args.peak:.1f} GFLOP/s, the matrix-product rate bench/bench_peak.py measured"
     print(f"jax {jax.__version__} on {jax.devices()[0].device_kind} x {jax.device_count()}; "
           f"torch {torch.__version__}, {torch.get_num_threads()} threads")
     print(f"float32 peak: {how}")

@@ -24,6 +24,19 @@ def load_file(path: pathlib.Path) -> types.ModuleType:
     return module
 
 
+def thread_cpu_seconds() -> dict[int, float]:
+    """{thread id: CPU seconds (user + system) so far} of this process's threads, from /proc/self/task/*/stat."""
+    import os
+    ticks, out = os.sysconf("SC_CLK_TCK"), {}
+    for task in pathlib.Path("/proc/self/task").iterdir():
+        try:
+            fields = (task / "stat").read_text().rsplit(")", 1)[1].split()
+        except OSError:  # the thread ended between the listing and the read
+            continue
+        out[int(task.name)] = (int(fields[11]) + int(fields[12])) / ticks  # utime, stime: fields 14 and 15
+    return out
+
+
 def random_batch(batch: int, frames: int, rng) -> dict:
     """A training batch of random standardised motion, every frame valid, labels in 2x2 style x action squares."""
     import numpy as np

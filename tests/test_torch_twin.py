@@ -22,9 +22,17 @@ from jaxstyle.training.losses_config import LossConfig  # noqa: E402
 from jaxstyle.training.steps import LOSSES  # noqa: E402
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
-_spec = importlib.util.spec_from_file_location("torch_twin", REPO / "bench" / "torch_twin.py")
-twin = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(twin)
+
+
+def _load(path: pathlib.Path):
+    """A bench/ file as a module (bench/ is not a package)."""
+    spec = importlib.util.spec_from_file_location(path.stem, path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+twin = _load(REPO / "bench" / "torch_twin.py")
 
 PAPER = (ModelConfig(frames=8, dim=16, depth=1, heads=2, latent_dim=8), LossConfig())
 # Every model option the twin mirrors and every optional loss term on.
@@ -78,6 +86,12 @@ def _theirs(branch, net, batch, key, loss_cfg, latent_dim):
     return (total, terms), outs
 
 
+def _flat(tree) -> dict[str, np.ndarray]:
+    """{dotted parameter path: array} of an nnx state (the twin's flax_path names)."""
+    return {jax.tree_util.keystr(path, simple=True, separator="."): np.asarray(x)
+            for path, x in jax.tree_util.tree_leaves_with_path(nnx.to_pure_dict(tree))}
+
+
 OUTPUTS = {"stylizer": ("style features", "content features", "stylized motion"),
            "generator": ("reconstruction", "posterior mean", "posterior log-variance")}
 
@@ -101,8 +115,7 @@ def test_twin_outputs_loss_terms_and_gradients_equal_ours(branch, setting):
     _close(total, t_total, "total loss")
     # The backward pass is the same computation too: every gradient, by parameter, to 1e-3 of its largest entry
     # (float32 sums in another order).
-    flat = {jax.tree_util.keystr(path, simple=True, separator="."): np.asarray(g)
-            for path, g in jax.tree_util.tree_leaves_with_path(nnx.to_pure_dict(grads))}
+    flat = _flat(grads)
     assert len(flat) == len(list(net.parameters()))
     for name, p in net.named_parameters():
         source, transpose = twin.flax_path(net, name)
@@ -118,3 +131,43 @@ def test_weights_of_another_shape_are_refused_by_name():
     refusal = r"parameter style_extractor\.embed\.\w+: Flax shape \(.*16\), twin shape \(.*32\)"
     with pytest.raises(ValueError, match=refusal):
         twin.twin_of("stylizer", wider, params)
+
+
+@pytest.mark.parametrize("branch", ["stylizer", "generator"])
+def test_two_clipped_adam_steps_at_the_benchmarks_sizes_equal_the_twins(branch):
+    """bench/bench_twin.py's computation itself, at the paper's sizes (batch 20, 32 frames, D 64, L 2): two train
+    steps with the gradients clipped to a global norm below theirs, then Adam. Adam's first step is blind to a
+    gradient's scale; the second mixes two gradients clipped by different factors, so wrong clipping shows."""
+    from jaxstyle.config import base_config
+    from jaxstyle.training.steps import make_optimizer, make_train_step
+    random_batch = _load(REPO / "bench" / "common.py").random_batch
+    config = base_config()
+    model_cfg, loss_cfg = ModelConfig.from_config(config), LossConfig.from_config(config)
+    lr, clip = float(config.train.learning_rate), 0.05  # small enough that the clipping acts
+    graphdef, params = state.create(branch, model_cfg, 0)
+    net = twin.twin_of(branch, model_cfg, params)
+    tx = make_optimizer(lr, clip)
+    start, step = _flat(params), make_train_step(branch, graphdef, tx, loss_cfg)  # (the step donates its inputs)
+    t_step, _ = twin.make_train_step(branch, net, loss_cfg, lr, clip)
+    opt_state = tx.init(params)
+    for seed in (0, 1):
+        batch, key = random_batch(20, 32, np.random.default_rng(seed)), jax.random.key(3 + seed)
+        params, opt_state, terms = step(params, opt_state, batch, key)
+        tb = twin.to_torch(batch)
+        if branch == "generator":
+            tb["noise"] = torch.from_numpy(np.array(jax.random.normal(key, (20, model_cfg.latent_dim))))
+        t_terms = t_step(tb)
+        assert float(t_terms["grad_norm"]) > clip and float(terms["grad_norm"]) > clip
+        np.testing.assert_allclose(float(t_terms["grad_norm"]), float(terms["grad_norm"]), rtol=1e-3)
+        np.testing.assert_allclose(float(t_terms["loss"]), float(terms["loss"]), rtol=1e-4)
+    flat, moved = _flat(params), 0
+    for name, p in net.named_parameters():
+        source, transpose = twin.flax_path(net, name)
+        ours, first = (flat[source].T, start[source].T) if transpose else (flat[source], start[source])
+        # Each weight moves by up to 2 lr: the two agree to a small share of lr, except where a gradient is so
+        # close to zero that float sums in another order flip its sign
+        ours, theirs = ours - first, p.detach().numpy() - first
+        agree = np.abs(ours - theirs) <= 0.02 * lr
+        assert agree.mean() >= 0.99, (source, agree.mean())
+        moved += int((np.abs(ours) > 0.5 * lr).sum())
+    assert moved > 0
