@@ -149,13 +149,14 @@ def test_path_transform_starts_as_the_plain_residual_stylizer_and_learns_its_map
     mapped = ModelConfig(frames=8, dim=16, depth=1, heads=2, output_residual=True, path_transform=True)
     a, b = Stylizer(plain, rngs=nnx.Rngs(0)), Stylizer(mapped, rngs=nnx.Rngs(0))
     content, style, m = _motion(0), _motion(1), _mask()
-    np.testing.assert_allclose(b(content, m, style, m), a(content, m, style, m), atol=1e-6)
+    run = nnx.jit(lambda model: model(content, m, style, m))  # one program each (op by op is several times slower)
+    np.testing.assert_allclose(run(b), run(a), atol=1e-6)
     graphdef, params = nnx.split(b, nnx.Param)
 
     def travel(p):  # the mean root x/z of the result, which only the path map and the output layer move
         return nnx.merge(graphdef, p)(content, m, style, m)[:, :, 0, ::2].sum()
 
-    grad = jax.grad(travel)(params)
+    grad = jax.jit(jax.grad(travel))(params)
     assert float(jnp.abs(grad["style_injector"]["path"]["linear"]["kernel"][...]).sum()) > 0
     with pytest.raises(ValueError, match="model.path_transform maps the content's root path"):
         ModelConfig(path_transform=True)

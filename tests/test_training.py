@@ -447,7 +447,8 @@ def test_fitted_latent_prior_is_written_at_every_checkpoint_and_changes_no_train
     ds = inference.load_dataset(run)
     model = state.merge(run.graphdefs["generator"], run.params["generator"])
     rows = ds.train_indices
-    mean, log_var = model.encode(ds.normalize(ds.windows[rows]), ds.mask[rows], ds.action[rows])
+    mean, log_var = nnx.jit(lambda mdl, x, m, a: mdl.encode(x, m, a))(  # jitted: one program, not op by op
+        model, ds.normalize(ds.windows[rows]), ds.mask[rows], ds.action[rows])
     prior_mean, prior_scale = fit_prior(np.asarray(mean), np.asarray(log_var), ds.action[rows],
                                         model.cfg.num_actions)
     np.testing.assert_allclose(model.prior_mean[...], prior_mean, atol=1e-5)
