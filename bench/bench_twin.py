@@ -257,8 +257,9 @@ def main():
     args = parser.parse_args()
     torch.set_num_threads(THREADS)
     peak, cores, how = cpu_peak()
-    if args.peak:
-        peak, how = args.peak * 1e9, f"{args.peak:.1f} GFLOP/s, the matrix-product rate bench/bench_peak.py measured"
+    if args.peak:  # measured on the CPUs this process may run on (one under `taskset -c 0`)
+        peak, cores = args.peak * 1e9, len(os.sched_getaffinity(0))
+        how = f"{args.peak:.1f} GFLOP/s on {cores} core(s), the matrix-product rate bench/bench_peak.py measured"
     print(f"jax {jax.__version__} on {jax.devices()[0].device_kind} x {jax.device_count()}; "
           f"torch {torch.__version__}, {torch.get_num_threads()} threads")
     print(f"float32 peak: {how}")

@@ -287,7 +287,8 @@ def load_run(workdir: str | pathlib.Path, step: int | None = None, weights: str 
     `weights` "average" takes the running average of the weights where the run kept one (train.ema), else the step's
     own; "last" always the step's own.
     """
-    from jaxstyle.training.checkpoint import Checkpoints, on_one_device  # orbax: only runs read from checkpoints need it
+    # orbax: only runs read from checkpoints need it
+    from jaxstyle.training.checkpoint import Checkpoints, on_one_device
     from jaxstyle.training.steps import make_optimizer
 
     workdir = pathlib.Path(workdir)

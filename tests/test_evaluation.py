@@ -632,7 +632,8 @@ def test_train_py_then_eval_py_compare_reuse_and_fresh(evaluated, tiny_run, tmp_
     group = _eval_py("--ckpt", f"{other},{base}", "--compare", f"{base},{other}", "--markdown", markdown, *flags)
     assert group.returncode == 0, group.stderr[-3000:]
     assert group.stderr.count("using its metrics.json") == 4  # each run of each group
-    assert (other / "metrics.json").stat().st_mtime_ns == first_time and (base / "metrics.json").read_text() == saved_base
+    assert (other / "metrics.json").stat().st_mtime_ns == first_time
+    assert (base / "metrics.json").read_text() == saved_base
     assert "2 training runs, each the mean of its 2 replications" in group.stdout
     assert "Welch's t over training runs (2 and 2 runs)" in group.stdout and report.SCOPE_RUNS in group.stdout
     sra = [ours["transfer"]["model"]["sra"]["mean"], theirs["transfer"]["model"]["sra"]["mean"]]
@@ -826,8 +827,12 @@ def test_a_prototype_run_also_gets_the_style_named_row(evaluated, tiny_run, tmp_
     del saved["transfer"]["named"]
     assert not runner.is_current(saved, run, cfg)
     (workdir / "metrics.json").write_text(json.dumps(saved))
-    monkeypatch.setattr(runner, "evaluate", lambda *args, **kw: "evaluated again")
+    calls = []
+    monkeypatch.setattr(runner, "evaluate", lambda *args, **kw: calls.append((args, kw)) or "evaluated again")
     assert runner.load_or_evaluate(workdir, cfg, **kwargs) == "evaluated again"
+    (args, kw), = calls  # evaluated again, with the run it loaded to check the file handed on and the settings
+    assert args == (workdir, cfg) and kw["run"].step == run.step and kw["run"].workdir == workdir
+    assert {k: kw[k] for k in kwargs} == kwargs
 
 
 def test_table_1_reads_training_windows_and_held_out_validation_windows_in_disjoint_halves(evaluated, tiny_run,

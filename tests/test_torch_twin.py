@@ -88,7 +88,7 @@ def _theirs(branch, net, batch, key, loss_cfg, latent_dim):
 
 def _flat(tree) -> dict[str, np.ndarray]:
     """{dotted parameter path: array} of an nnx state (the twin's flax_path names)."""
-    return {jax.tree_util.keystr(path, simple=True, separator="."): np.asarray(x)
+    return {jax.tree_util.keystr(path, simple=True, separator="."): np.array(x)
             for path, x in jax.tree_util.tree_leaves_with_path(nnx.to_pure_dict(tree))}
 
 
@@ -149,7 +149,7 @@ def test_two_clipped_adam_steps_at_the_benchmarks_sizes_equal_the_twins(branch):
     tx = make_optimizer(lr, clip)
     start, step = _flat(params), make_train_step(branch, graphdef, tx, loss_cfg)  # (the step donates its inputs)
     t_step, _ = twin.make_train_step(branch, net, loss_cfg, lr, clip)
-    opt_state = tx.init(params)
+    opt_state, norms = tx.init(params), []
     for seed in (0, 1):
         batch, key = random_batch(20, 32, np.random.default_rng(seed)), jax.random.key(3 + seed)
         params, opt_state, terms = step(params, opt_state, batch, key)
@@ -160,6 +160,9 @@ def test_two_clipped_adam_steps_at_the_benchmarks_sizes_equal_the_twins(branch):
         assert float(t_terms["grad_norm"]) > clip and float(terms["grad_norm"]) > clip
         np.testing.assert_allclose(float(t_terms["grad_norm"]), float(terms["grad_norm"]), rtol=1e-3)
         np.testing.assert_allclose(float(t_terms["loss"]), float(terms["loss"]), rtol=1e-4)
+        norms.append(float(terms["grad_norm"]))
+    # the two clipping factors differ (a twin that did not clip, tried once, agreed on 17 % of the weights)
+    assert abs(norms[0] - norms[1]) > 0.05 * max(norms), norms
     flat, moved = _flat(params), 0
     for name, p in net.named_parameters():
         source, transpose = twin.flax_path(net, name)

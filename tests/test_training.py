@@ -297,6 +297,27 @@ def test_the_distributed_setting_is_off_auto_or_a_coordinator_with_the_process_c
             parse(bad)
 
 
+def test_checkpoint_entries_are_read_once_and_not_for_a_deleted_step(tmp_path):
+    def tree(step, ema):
+        w = {"w": np.ones(3, np.float32)}
+        return {"step": np.asarray(step, np.int64),
+                "stylizer": {"params": w, "opt_state": {"m": np.zeros(3, np.float32)}, **({"ema": w} if ema else {})}}
+    ckpt = Checkpoints(tmp_path, keep=2)
+    try:
+        ckpt.save(1, tree(1, False))
+        ckpt.save(2, tree(2, True))
+        ckpt.manager.wait_until_finished()
+        assert ckpt.entries(1) == {"stylizer": {"params", "opt_state"}}
+        assert ckpt.entries(2) == {"stylizer": {"params", "opt_state", "ema"}}
+        ckpt.save(3, tree(3, False))  # keeps 2: step 1 goes
+        ckpt.manager.wait_until_finished()
+        assert ckpt.all_steps() == [2, 3] and ckpt.entries(2) == {"stylizer": {"params", "opt_state", "ema"}}
+        with pytest.raises(FileNotFoundError):
+            ckpt.entries(1)
+    finally:
+        ckpt.close()
+
+
 def test_a_run_trained_on_two_devices_loads_on_one(tiny_run):
     """A checkpoint saved sharded over two devices (a two-GPU machine) is read on a machine with one."""
     if len(jax.devices()) < 2:

@@ -64,7 +64,8 @@ def evaluate(ckpt: str | pathlib.Path, cfg, cache_dir: str | None = None, data_d
     protocol.strength(cfg)  # a bad setting ends here, before any evaluator is trained
     ckpt = pathlib.Path(ckpt)
     start = time.perf_counter()
-    run = run or inference.load_run(ckpt, weights=cfg.weights)
+    if run is None:
+        run = inference.load_run(ckpt, weights=cfg.weights)
     ds = inference.load_dataset(run, cache_dir, data_dir)
     if len(ds.val_indices) == 0:
         raise RunError(f"{ckpt}: the run's split has no validation windows; nothing to evaluate on")

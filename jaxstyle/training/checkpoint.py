@@ -35,7 +35,7 @@ class Checkpoints:
 
     def _tree(self, step: int) -> dict:
         """The tree metadata of the checkpoint of `step`."""
-        if step not in self._trees:
+        if step not in self._trees or step not in self.manager.all_steps():  # (max_to_keep deletes old steps)
             self._trees[step] = self.manager.item_metadata(step).tree
         return self._trees[step]
 
@@ -78,10 +78,12 @@ class Checkpoints:
 
 
 def on_one_device(tree):
-    """`tree`'s arrays or shapes as shapes placed on this process's first device: a restore target that reads a
-    checkpoint saved on any number of devices (one saved sharded over 2 GPUs, read on a laptop)."""
+    """`tree`'s device arrays or shapes as shapes placed on this process's first device (numpy values left as
+    they are): a restore target that reads a checkpoint saved on any number of devices (one saved sharded over 2
+    GPUs, read on a laptop)."""
     device = jax.sharding.SingleDeviceSharding(jax.local_devices()[0])
-    return jax.tree.map(lambda x: jax.ShapeDtypeStruct(x.shape, x.dtype, sharding=device), tree)
+    return jax.tree.map(lambda x: x if isinstance(x, np.ndarray)  # host values (the step) stay as they are
+                        else jax.ShapeDtypeStruct(x.shape, x.dtype, sharding=device), tree)
 
 
 def _get(tree, path: tuple[str, ...]):
