@@ -206,6 +206,13 @@ def placed_windows(positions: np.ndarray, window: int, hop: int):
     return np.stack(out), np.asarray(lengths), np.asarray(starts), placements
 
 
+def run_windows(run: Run, positions: np.ndarray):
+    """``placed_windows`` of a model-frame clip at the run's window, a hop of half a window apart, with their masks:
+    windows [N, window, 21, 3], lengths [N], masks [N, window], start frames [N], placements."""
+    windows, lengths, starts, placements = placed_windows(positions, run.window, max(1, run.window // 2))
+    return windows, lengths, preprocess.length_mask(lengths, run.window), starts, placements
+
+
 def blend_weights(window: int) -> np.ndarray:
     """Raised-cosine weights [window], positive everywhere: overlapping halves sum to a constant."""
     t = np.arange(window)
@@ -233,8 +240,7 @@ def reference_code(run: Run, clip: Clip, body: retarget.Body) -> np.ndarray:
 
 def positions_code(run: Run, positions: np.ndarray) -> np.ndarray:
     """The style code [21, D] of a model-frame clip [F, 21, 3]: the mean of the codes of its windows."""
-    windows, lengths, _, _ = placed_windows(positions, run.window, max(1, run.window // 2))
-    mask = preprocess.length_mask(lengths, run.window)
+    windows, _, mask, _, _ = run_windows(run, positions)
     codes = batching.over_batches(run.style_code, run.normalize(windows), mask, size=WINDOWS_PER_CALL)
     return codes.mean(axis=0)
 
@@ -257,8 +263,8 @@ def domain_distances(run: Run, positions: np.ndarray) -> np.ndarray:
     """Per model joint [21], how far a model-frame clip [F, 21, 3] lies from the training windows: the largest
     coordinate of its mean standardised position over the clip's placed windows, in training standard deviations.
     """
-    windows, lengths, _, _ = placed_windows(positions, run.window, max(1, run.window // 2))
-    mask = preprocess.length_mask(lengths, run.window)[..., None, None]
+    windows, _, mask, _, _ = run_windows(run, positions)
+    mask = mask[..., None, None]
     z = run.normalize(windows).astype(np.float64)
     mean = (z * mask).sum(axis=(0, 1)) / mask.sum()
     return np.abs(mean).max(axis=-1)
@@ -299,10 +305,9 @@ def adapt(run: Run, clips: list[Clip], name: str) -> StyleCode:
     if not clips:
         raise TransferError("adapt needs at least one clip of the new style")
     body = training_body(run)
-    parts = [placed_windows(model_frame(run, clip, body).to_model(clip.positions), run.window,
-                            max(1, run.window // 2)) for clip in clips]
+    parts = [run_windows(run, model_frame(run, clip, body).to_model(clip.positions)) for clip in clips]
     x = run.normalize(np.concatenate([p[0] for p in parts]))
-    m = preprocess.length_mask(np.concatenate([p[1] for p in parts]), run.window)
+    m = np.concatenate([p[2] for p in parts])
     if len(x) > ADAPT_WINDOWS:
         keep = np.linspace(0, len(x) - 1, ADAPT_WINDOWS).round().astype(int)
         x, m = x[keep], m[keep]
@@ -341,8 +346,7 @@ def _fit_code(model, cf, target, mask, start):
 def stylize_positions(run: Run, positions: np.ndarray, code: np.ndarray) -> np.ndarray:
     """A model-frame clip [F, 21, 3] of any length in the style of `code` [21, D]."""
     frames = positions.shape[0]
-    windows, lengths, starts, placements = placed_windows(positions, run.window, max(1, run.window // 2))
-    mask = preprocess.length_mask(lengths, run.window)
+    windows, lengths, mask, starts, placements = run_windows(run, positions)
     codes = np.broadcast_to(code, (len(windows),) + code.shape)
     out = run.denormalize(batching.over_batches(run.inject, run.normalize(windows), np.ascontiguousarray(codes),
                                                 mask, size=WINDOWS_PER_CALL))

@@ -31,7 +31,7 @@ from jaxstyle.evaluation.config import eval_config
 def style_probabilities(run, evaluator, clip, positions, body) -> np.ndarray:
     """Mean softmax of the style evaluator over the windows of clip-frame positions [F, 21, 3]."""
     model = transfer.model_frame(run, clip, body).to_model(positions)
-    windows, lengths, _, _ = transfer.placed_windows(model, run.window, run.window // 2)
+    windows, lengths, _, _, _ = transfer.run_windows(run, model)
     _, logits = evaluator.predict(run.normalize(windows), lengths, jax.random.key(0))
     p = np.exp(logits - logits.max(-1, keepdims=True))
     return (p / p.sum(-1, keepdims=True)).mean(0)
