@@ -338,13 +338,22 @@ def _solve_ik(targets, q0, lpos, weights, points, scale, frames, steps, smoothne
     tx = optax.lbfgs()
     value_and_grad = optax.value_and_grad_from_state(objective)
 
-    def step(_, carry):
-        params, opt_state = carry
-        value, grads = value_and_grad(params, state=opt_state)
-        updates, opt_state = tx.update(grads, opt_state, params, value=value, grad=grads, value_fn=objective)
-        return optax.apply_updates(params, updates), opt_state
+    def keep_best(best, params, value):
+        better = value < best[1]  # False for NaN: a step that breaks down never replaces a good iterate
+        return jax.tree.map(lambda b, p: jnp.where(better, p, b), best[0], params), jnp.where(better, value, best[1])
 
-    params, _ = jax.lax.fori_loop(0, steps, step, (params, tx.init(params)))
+    def step(_, carry):
+        params, opt_state, best = carry
+        value, grads = value_and_grad(params, state=opt_state)
+        best = keep_best(best, params, value)
+        updates, opt_state = tx.update(grads, opt_state, params, value=value, grad=grads, value_fn=objective)
+        return optax.apply_updates(params, updates), opt_state, best
+
+    # The best iterate, not the last: once the fit is exact to float precision, L-BFGS's curvature pairs are
+    # rounding noise, and further steps can wander off or turn into NaN.
+    best = (params, jnp.asarray(jnp.inf, targets.dtype))
+    params, _, best = jax.lax.fori_loop(0, steps, step, (params, tx.init(params), best))
+    params, _ = keep_best(best, params, objective(params))
     rot, local = unpack(params)
     errors = jnp.linalg.norm(target_points(rot, local, parents, joints, points) - targets, axis=-1)
     return rot, local, errors
