@@ -263,9 +263,9 @@ def inverse_kinematics(targets: np.ndarray, init_rotations: np.ndarray, local_po
                        smoothness: float = 0.1, prior: float = 1e-3) -> IKResult:
     """Local rotations and root positions whose FK puts joint points on the targets.
 
-    Gradient descent through ``fk`` on one whole clip at once (optax's L-BFGS with line search: a warm start that
-    already fits stays put). The bone lengths stay the skeleton's; only the rotations (free 4-vectors normalised
-    inside FK, their length held near one) and the root translation move. The clip is padded to ``bucket_frames``
+    Gradient descent through ``fk`` on one whole clip at once (optax's L-BFGS with line search), returning its
+    best iterate, so a warm start that already fits stays put. The bone lengths stay the skeleton's; only the
+    rotations (free 4-vectors normalised inside FK, their length held near one) and the root translation move. The clip is padded to ``bucket_frames``
     frames (weight zero), so clips of similar lengths share one compile.
 
     Args:
