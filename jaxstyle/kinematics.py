@@ -265,8 +265,8 @@ def inverse_kinematics(targets: np.ndarray, init_rotations: np.ndarray, local_po
 
     Gradient descent through ``fk`` on one whole clip at once (optax's L-BFGS with line search), returning its
     best iterate, so a warm start that already fits stays put. The bone lengths stay the skeleton's; only the
-    rotations (free 4-vectors normalised inside FK, their length held near one) and the root translation move. The clip is padded to ``bucket_frames``
-    frames (weight zero), so clips of similar lengths share one compile.
+    rotations (free 4-vectors normalised inside FK, their length held near one) and the root translation move. The
+    clip is padded to ``bucket_frames`` frames (weight zero), so clips of similar lengths share one compile.
 
     Args:
       targets [F, K, 3]; init_rotations [F, J, 4], the warm start (e.g. ``fit_rotations``);
