@@ -5,7 +5,7 @@ transposes). Kept in [B, J, T, D], the block transposes at its entry and exit in
 the SA block before it and after it attend over the joints. This probe times both, forward and backward, jitted,
 side by side in one process (alternating, so a busy host slows both alike), and checks they agree.
 
-    python research/ta_layout.py [--repeats 30]
+    python research/ta_layout.py [--repeats 60]
 """
 
 import argparse
@@ -31,7 +31,7 @@ def ta_in_jtd(block: TA, x, mask):
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=30)
+    parser.add_argument("--repeats", type=int, default=60)
     parser.add_argument("--batch", type=int, default=20)
     args = parser.parse_args()
     b, t, j, d = args.batch, 32, 21, 64                # configs/xia.py: batch 20, 32 frames, 21 joints, D 64

@@ -9,7 +9,8 @@ import tempfile
 # Two fake CPU devices for the data-parallel tests, and the cheapest code generation: the tests run tiny
 # programs, so compiling them takes most of the suite's time and running them little of it. LLVM's level 0
 # halves the compile of the tiny train step; XLA's older emitters for fusions instead of its new ones cut
-# the rest by a third. Each pytest-xdist worker computes on one thread (two workers share the two cores).
+# the rest by a third. Eigen's matrix products and convolutions run on the calling thread: the two pytest-xdist
+# workers already share the two cores (one test: 7 % less wall time beside a training job).
 os.environ.setdefault("XLA_FLAGS", "--xla_force_host_platform_device_count=2 --xla_backend_optimization_level=0 "
                       "--xla_cpu_use_fusion_emitters=false --xla_cpu_multi_thread_eigen=false")
 os.environ.setdefault("JAX_PLATFORMS", "cpu")

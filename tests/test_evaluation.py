@@ -945,10 +945,11 @@ def test_deterministic_evaluators_score_each_real_window_once_per_evaluation(eva
 
 def test_evaluators_trained_together_equal_each_trained_alone(tiny_run, monkeypatch):
     # One program steps both; the GRU trains longer, so its last steps run it alone. Each evaluator must come out
-    # as from a training of its own. With XLA's default CPU code generation the weights are equal bit for bit; the
-    # suite's cheaper one (conftest.py) fuses the joint program differently, so they are compared to float
+    # as from a training of its own. With XLA's fusion emitters (its default) the weights were equal bit for bit;
+    # the suite's older emitters (conftest.py) fuse the joint program differently, so they are compared to float
     # rounding, with Adam's epsilon at 1: at its default, Adam turns the rounding of a gradient that should be zero
-    # (a bias under batch normalisation) into a whole step of the learning rate.
+    # (a bias under batch normalisation) into a whole step of the learning rate. The training itself moves most
+    # weights by more than that tolerance (the check can fail).
     monkeypatch.setattr(evaluators.optax, "adam", functools.partial(optax.adam, eps=1.0))
     workdir, cache = tiny_run
     ds = inference.load_dataset(inference.load_run(workdir), str(cache))
@@ -963,6 +964,9 @@ def test_evaluators_trained_together_equal_each_trained_alone(tiny_run, monkeypa
         assert ev.meta["steps"] == (5 if name == "gru_action" else 3) and ev.meta["trained_together"] == names
         for a, b in zip(jax.tree.leaves((ev.params, ev.rest)), jax.tree.leaves((alone.params, alone.rest))):
             np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=1e-5, atol=1e-8)
+        start = np.concatenate([np.ravel(x) for x in jax.tree.leaves(evaluators._setup(name, ds, cfg).state[0])])
+        trained = np.concatenate([np.ravel(x) for x in jax.tree.leaves(ev.params)])
+        assert np.mean(~np.isclose(trained, start, rtol=1e-5, atol=1e-8)) > 0.5  # most weights moved further
         assert ev.meta["val_accuracy"] == alone.meta["val_accuracy"]
 
 

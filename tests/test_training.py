@@ -165,10 +165,10 @@ def test_a_chunk_of_steps_equals_the_single_steps_and_its_running_average_follow
     """Steps 5, 6, 7 one by one, then as one chunk: the same weights and terms; and as one chunk with train.ema 0.45,
     where the old average keeps 6/15, 7/16 and then 0.45 of its weight and the steps stay the same.
 
-    "The same" to float rounding: with XLA's default CPU code generation (what train.py runs) they are equal bit for
-    bit, but the suite's cheaper one (conftest.py) fuses a loop's body differently from a lone step's. Adam's
-    epsilon is 1 here: at its default, Adam turns the rounding of a gradient that should be zero into a whole step
-    of the learning rate, which would hide a wrong batch or key as well."""
+    "The same" to float rounding: with XLA's fusion emitters (its default) they were equal bit for bit, but the
+    suite's older emitters (conftest.py) fuse a loop's body differently from a lone step's. Adam's epsilon is 1 here:
+    at its default, Adam turns the rounding of a gradient that should be zero into a whole step of the learning
+    rate. The chunk run on the three batches in the other order must come out different (the check can fail)."""
     cfg = ModelConfig(frames=8, dim=16, depth=1, heads=2, latent_dim=8)
     tx, loss_cfg = optax.adam(1e-3, eps=1.0), LossConfig()
     stacked = jax.tree.map(lambda *x: np.stack(x), *[_batch(seed) for seed in range(3)])
@@ -188,14 +188,19 @@ def test_a_chunk_of_steps_equals_the_single_steps_and_its_running_average_follow
         plain[branch] = {"params": params, "opt_state": tx.init(params)}
         params = state.create(branch, cfg, 0)[1]  # fresh buffers: the chunks donate their state
         averaged[branch] = {"params": params, "opt_state": tx.init(params), "ema": start_average(params)}
-    plain, metrics = make_train_chunk(graphdefs, tx, loss_cfg, seed=0)(plain, stacked, steps)
+    chunk = make_train_chunk(graphdefs, tx, loss_cfg, seed=0)
+    reordered = {b: {"params": p, "opt_state": tx.init(p)} for b in state.BRANCHES for p in [state.create(b, cfg, 0)[1]]}
+    reordered, _ = chunk(reordered, jax.tree.map(lambda a: a[::-1], stacked), steps)
+    plain, metrics = chunk(plain, stacked, steps)
     averaged, _ = make_train_chunk(graphdefs, tx, loss_cfg, seed=0, ema=0.45)(averaged, stacked, steps)
     for branch, (params, last) in singles.items():
         for a, b in zip(jax.tree.leaves(params), jax.tree.leaves(jax.device_get(plain[branch]["params"]))):
             np.testing.assert_allclose(b, a, rtol=1e-5, atol=1e-8)
+        assert not all(np.allclose(b, a, rtol=1e-5, atol=1e-8) for a, b in
+                       zip(jax.tree.leaves(params), jax.tree.leaves(jax.device_get(reordered[branch]["params"]))))
         for term, value in last.items():
             assert np.asarray(metrics[branch][term]).shape == (3,)
-            np.testing.assert_allclose(np.asarray(metrics[branch][term])[-1], value, rtol=1e-5)
+            np.testing.assert_allclose(np.asarray(metrics[branch][term])[-1], value, rtol=1e-5, atol=1e-7)
         got = jax.device_get(averaged[branch])
         for a, b in zip(jax.tree.leaves(params), jax.tree.leaves(got["params"])):
             np.testing.assert_allclose(b, a, rtol=1e-5, atol=1e-8)  # the steps are the ones without an average

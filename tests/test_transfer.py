@@ -54,14 +54,16 @@ def test_ik_on_a_real_clip_with_end_site_targets():
     assert result.errors.mean() / height < 0.01
 
 
-# L-BFGS stops within 2e-6 of the height with XLA's default code generation and within 1.5e-4 with
-# the suite's cheapest one (conftest): its line search ends where float32 rounding hides further
-# gains, and that point moves with how the compiler rounds. 3e-4 of a 1.7 m body is half a millimetre.
-def test_ik_warm_started_at_the_answer_stays_there(tolerance=3e-4):
+# Once the fit is exact to float32 rounding, L-BFGS's curvature pairs are rounding noise: before the solver
+# kept its best iterate, the 100 steps from this warm start ended in NaN with XLA's fusion emitters and at 14 % of
+# the height with the suite's older ones (conftest). Now it stays within float32 rounding of the warm start
+# (5.6e-7 and 6.8e-7 of the height under the two); 1e-5 of a 1.7 m body is 17 micrometres.
+def test_ik_warm_started_at_the_answer_stays_there(tolerance=1e-5):
     motion, joints, points, targets = _ik_case(_synthetic_motion("punch"), frames=30)
     height = retarget.skeleton_height(targets)
     args = (targets, motion.rotations, motion.local_positions, motion.parents_tuple, joints, points)
     exact = kinematics.inverse_kinematics(*args, scale=height, steps=100, smoothness=0.0, prior=0.0)
+    assert np.isfinite(exact.errors).all() and np.isfinite(exact.rotations).all()
     assert exact.errors.max() / height < tolerance
     np.testing.assert_allclose(exact.root_positions, motion.local_positions[:, 0], atol=tolerance * height)
     smoothed = kinematics.inverse_kinematics(*args, scale=height, steps=100)

@@ -1,4 +1,4 @@
-"""A folder of your own labelled BVH files (README, "Your own data"): ``labels.csv`` or 100STYLE names.
+"""A folder of your own labelled BVH files (docs/usage.md, "Your own data"): ``labels.csv`` or 100STYLE names.
 
 A ``labels.csv`` may have further columns (ignored). Styles are ordered by name; actions by name for a
 ``labels.csv``, in STYLE100_KINDS order for 100STYLE names. Every style and action needs two clips (one for
