@@ -52,6 +52,8 @@ def base_config() -> ml_collections.ConfigDict:
     c.model.decoder_bases = 16   # generator: learned motion bases mixed by the latent code
     c.model.latent_prior = "normal"  # generator's z when sampling: "normal" N(0, I); "fitted" (not in the paper): per
                                      # action, a Gaussian fitted to the training windows' posteriors at every checkpoint
+    c.model.sample_sigma = 0.0   # not in the paper: generated motions low-passed over time by a Gaussian of this many
+                                 # frames (its standard deviation) when sampling; training is unchanged (0: off)
     c.model.blocks = "both"      # "both" (SA and TA), "spatial" (SA only), "temporal" (TA only)
     c.model.layer_norm = True    # pre-LayerNorm in SA/TA blocks
     c.model.projection_head = True  # MLP head before each contrastive loss (as in Khosla et al.)
@@ -79,6 +81,7 @@ def base_config() -> ml_collections.ConfigDict:
     c.loss.velocity = 1.0        # weight of the velocity term inside both reconstruction losses
     c.loss.gen_recon = 1.0       # generator reconstruction
     c.loss.kl = 1e-2             # generator KL weight
+    c.loss.gen_file_units = 0.0  # not in the paper: 1 = generator position errors weighed as in file units
 
     c.train = ml_collections.ConfigDict()
     c.train.generator = True     # train the motion generator branch

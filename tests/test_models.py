@@ -92,6 +92,22 @@ def test_the_papers_generator_samples_z_from_the_standard_normal_and_holds_no_pr
     np.testing.assert_array_equal(model.sample(action, key), model.decode(z, action))
 
 
+def test_sample_sigma_low_passes_the_sampled_motions_only():
+    from jaxstyle.nn.layers import low_pass
+
+    cfg = ModelConfig(frames=8, dim=16, depth=1, heads=2, latent_dim=8, sample_sigma=1.5)
+    smooth, plain = MotionGenerator(cfg, rngs=nnx.Rngs(0)), MotionGenerator(CFG, rngs=nnx.Rngs(0))
+    action, key, m = jnp.asarray([0, 1, 2, 3]), jax.random.key(5), _mask()
+    raw = plain.sample(action, key, mask=m)
+    np.testing.assert_allclose(smooth.sample(action, key, mask=m), low_pass(raw, m, 1.5), atol=1e-6)
+    assert float(jnp.abs(smooth.sample(action, key, mask=m) - raw).max()) > 1e-3
+    # Training's reconstruction is not filtered.
+    x = _motion(0)
+    np.testing.assert_array_equal(smooth(x, m, action, key)[0], plain(x, m, action, key)[0])
+    with pytest.raises(ValueError, match="sample_sigma"):
+        ModelConfig(frames=8, dim=16, depth=1, heads=2, latent_dim=8, sample_sigma=-1.0)
+
+
 def test_fitted_prior_draws_z_from_each_actions_gaussian():
     cfg = ModelConfig(frames=8, dim=16, depth=1, heads=2, latent_dim=8, latent_prior="fitted")
     model = MotionGenerator(cfg, rngs=nnx.Rngs(0))

@@ -167,3 +167,25 @@ def test_residual_dynamic_adain_edits_the_content_statistics_instead_of_replacin
     gate = jax.nn.sigmoid(residual.gate_content(nn.instance_norm(x, axis, m)) + residual.gate_style(style)[:, None])
     mean, _ = nn.instance_norm_moments(x, axis, m)
     np.testing.assert_allclose(residual(x, style, m), x + gate * (jnp.tanh(gamma) * (x - mean) + beta), rtol=1e-5, atol=1e-5)
+
+
+def test_low_pass_is_a_gaussian_over_the_valid_frames_renormalised_at_the_edges():
+    from scipy.ndimage import gaussian_filter1d
+
+    from jaxstyle.nn.layers import low_pass
+
+    x = np.asarray(_x(4, (3, 20, 2, 3)), np.float64)
+    lengths = (20, 13, 2)
+    mask = np.arange(20)[None] < np.asarray(lengths)[:, None]
+    y = np.asarray(low_pass(jnp.asarray(x, jnp.float32), jnp.asarray(mask), 1.5))
+    for b, n in enumerate(lengths):
+        # scipy's filter with zeros beyond the valid frames, divided by the weight that falls inside them
+        smooth = gaussian_filter1d(x[b, :n], 1.5, axis=0, mode="constant", truncate=3.0)
+        inside = gaussian_filter1d(np.ones(n), 1.5, mode="constant", truncate=3.0)
+        np.testing.assert_allclose(y[b, :n], smooth / inside[:, None, None], atol=1e-5)
+    # On the valid frames an affine map (the standardisation) commutes with it; a constant motion stays put.
+    scale, shift = 0.3, 2.0
+    moved = np.asarray(low_pass(jnp.asarray(x * scale + shift, jnp.float32), jnp.asarray(mask), 1.5))
+    np.testing.assert_allclose(moved[mask], y[mask] * scale + shift, atol=1e-5)
+    still = np.full((1, 20, 2, 3), 7.0, np.float32)
+    np.testing.assert_allclose(np.asarray(low_pass(jnp.asarray(still), None, 2.0)), still, rtol=1e-6)

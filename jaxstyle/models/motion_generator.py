@@ -19,6 +19,7 @@ import numpy as np
 from flax import nnx
 
 from jaxstyle.models.config import ModelConfig
+from jaxstyle.nn.layers import low_pass
 from jaxstyle.models.extractors import pool
 from jaxstyle.models.extractors import StyleExtractor, run_blocks, sa_ta_blocks
 
@@ -69,12 +70,13 @@ class MotionGenerator(nnx.Module):
     def sample(self, action: jax.Array, key: jax.Array, frames: int | None = None,
                mask: jax.Array | None = None) -> jax.Array:
         """New motions [B, T, J, 3] of actions [B], z drawn with `key` from the latent prior
-        (N(0, I), or each action's fitted Gaussian)."""
+        (N(0, I), or each action's fitted Gaussian); low-passed over time with ``model.sample_sigma``."""
         z = jax.random.normal(key, (action.shape[0], self.cfg.latent_dim))
         if self.cfg.latent_prior == "fitted":
             mean, scale = (jax.lax.stop_gradient(p[...][action]) for p in (self.prior_mean, self.prior_scale))
             z = mean + jnp.einsum("bij,bj->bi", scale, z)
-        return self.decode(z, action, frames, mask)
+        motion = self.decode(z, action, frames, mask)
+        return low_pass(motion, mask, self.cfg.sample_sigma) if self.cfg.sample_sigma else motion
 
 
 def fit_prior(mean: np.ndarray, log_var: np.ndarray, actions: np.ndarray,

@@ -23,6 +23,24 @@ def moments(x: jax.Array, axis: int, mask: jax.Array | None = None) -> tuple[jax
     return mean, var
 
 
+def low_pass(x: jax.Array, mask: jax.Array | None, sigma: float) -> jax.Array:
+    """x [B, T, ...] averaged over TIME with Gaussian weights of standard deviation `sigma` frames (cut at 3 sigma),
+    over the valid frames of `mask` [B, T] only: each frame's weights sum to 1, so edges and padding pull nothing in,
+    and an affine map of x (standardisation) commutes with it."""
+    radius = max(int(np.ceil(3.0 * sigma)), 1)
+    offsets = np.arange(-radius, radius + 1)
+    kernel = np.exp(-0.5 * (offsets / sigma) ** 2)
+    t = x.shape[1]
+    weights = np.zeros((t, t), np.float32)  # [to, from]
+    for i in range(t):
+        frames = i + offsets
+        keep = (frames >= 0) & (frames < t)
+        weights[i, frames[keep]] = kernel[keep]
+    w = jnp.asarray(weights)[None] * (jnp.ones(x.shape[:2], x.dtype) if mask is None else mask.astype(x.dtype))[:, None]
+    w = w / jnp.maximum(w.sum(-1, keepdims=True), 1e-12)
+    return jnp.einsum("bst,bt...->bs...", w, x)
+
+
 def instance_norm(x: jax.Array, axis: int, mask: jax.Array | None = None, eps: float = 1e-5) -> jax.Array:
     """x [B, T, J, D] with zero mean and unit variance per sample and channel along `axis` (see moments)."""
     mean, var = moments(x, axis, mask)
