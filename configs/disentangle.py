@@ -13,7 +13,8 @@ outputs the content plus a learned change (model.output_residual); position erro
 (loss.file_units); the content restyled with another style's reference must match that content performed
 in that style (loss.pair, jaxstyle/data/pairs.py). The Xia model takes its style code from learned
 per-style prototypes (model.style_pool="prototype", loss.style_class) and samples the generator from
-each action's fitted Gaussian (model.latent_prior="fitted", loss.kl=1e-3). The synthetic model adds the
+each action's fitted Gaussian (model.latent_prior="fitted", loss.kl=1e-3) and low-passes its samples over time
+(model.sample_sigma). The synthetic model adds the
 label's row to the training code (loss.teacher_code), the root-path map (model.path_transform) and the
 running average of the weights (train.ema). :unpaired keeps the per-joint code with the style-cycle and
 swap terms and no pair loss; :bound replaces the reference by a learned code per style label (the
@@ -34,8 +35,9 @@ RESTYLE = dict(
 # classifier already picks: both off (on Xia: transfer SRA 46 against 42 with them; RESULTS.md).
 PROTOTYPE = dict(model={**RESTYLE["model"], "style_pool": "prototype"},
                  loss={**RESTYLE["loss"], "style_class": 1.0, "style_cycle": 0.0, "style_swap": 0.0})
-# The generator of the Xia restyling model: z drawn from each action's fitted posterior Gaussian.
-GENERATION = dict(model=dict(latent_prior="fitted"), loss=dict(kl=1e-3))
+# The generator of the Xia restyling model: z drawn from each action's fitted posterior Gaussian, and its samples
+# low-passed over 1.5 frames (the decoder jitters: RESULTS.md, "Generation checked independently").
+GENERATION = dict(model=dict(latent_prior="fitted", sample_sigma=1.5), loss=dict(kl=1e-3))
 XIA = {section: {**PROTOTYPE[section], **GENERATION[section]} for section in ("model", "loss")}
 # The synthetic restyling model: the prototype code with its injector and table trained on the
 # reference's label row (loss.teacher_code=1, as the bound trains), and the path map. On the synthetic

@@ -81,7 +81,6 @@ def base_config() -> ml_collections.ConfigDict:
     c.loss.velocity = 1.0        # weight of the velocity term inside both reconstruction losses
     c.loss.gen_recon = 1.0       # generator reconstruction
     c.loss.kl = 1e-2             # generator KL weight
-    c.loss.gen_file_units = 0.0  # not in the paper: 1 = generator position errors weighed as in file units
 
     c.train = ml_collections.ConfigDict()
     c.train.generator = True     # train the motion generator branch

@@ -23,7 +23,7 @@ def test_paper_configs_keep_every_option_of_ours_off():
         assert loss.pair == loss.style_cycle == loss.style_swap == loss.file_units == 0.0
         assert loss.style_class == loss.teacher_code == 0.0
         assert model.style_pool == "joint" and not model.path_transform
-        assert model.latent_prior == "normal" and config.loss.kl == 1e-2
+        assert model.latent_prior == "normal" and config.loss.kl == 1e-2 and model.sample_sigma == 0.0
         assert config.train.ema == 0.0
 
 
@@ -82,8 +82,10 @@ def test_restyling_variants(variant, dataset, generator):
     assert (config.train.num_steps >= 3000) == (variant in ("synthetic", "bound"))
     # Only the synthetic restyling model is used with the running average of its weights.
     assert config.train.ema == (0.999 if variant == "synthetic" else 0.0)
-    # Only the Xia model trains the generator, and samples it from the fitted prior with the weaker KL term.
+    # Only the Xia model trains the generator, and samples it from the fitted prior with the weaker KL term,
+    # low-passing its samples over time.
     assert (model.latent_prior == "fitted") == (config.loss.kl == 1e-3) == (variant == "xia")
+    assert model.sample_sigma == (1.5 if variant == "xia" else 0.0)
 
 
 def test_unknown_variant_is_named():

@@ -4,7 +4,6 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from flax import nnx
 
 from jaxstyle import losses
 
@@ -109,33 +108,3 @@ def test_reconstruction_in_file_units_weighs_each_coordinate_by_its_std():
     np.testing.assert_allclose(weighted[0] / weighted[1], 100.0, rtol=1e-4)
     with pytest.raises(ValueError, match="standard deviations"):
         LossConfig.from_config(config).position_scale(2)
-    # Each branch has its own switch: loss.file_units the stylizer's, loss.gen_file_units the generator's.
-    assert cfg.position_scale(2, "generator") is None
-    config.loss.file_units, config.loss.gen_file_units = 0.0, 1.0
-    cfg = LossConfig.from_config(config, std)
-    assert cfg.position_scale(2) is None
-    np.testing.assert_array_equal(cfg.position_scale(2, "generator"), scale)
-
-
-def test_generator_loss_in_file_units_weighs_the_reconstruction_by_the_std():
-    from jaxstyle.config import base_config
-    from jaxstyle.models import ModelConfig, MotionGenerator
-    from jaxstyle.training.losses_config import LossConfig
-    from jaxstyle.training.terms import generator_loss
-
-    std = np.random.default_rng(0).uniform(0.5, 4.0, (21, 3)).astype(np.float32)
-    model = MotionGenerator(ModelConfig(frames=8, dim=16, depth=1, heads=2, latent_dim=8), rngs=nnx.Rngs(0))
-    graphdef, params = nnx.split(model)
-    batch = {"motion": jnp.asarray(np.random.default_rng(1).normal(size=(2, 8, 21, 3)), jnp.float32),
-             "mask": jnp.ones((2, 8), bool), "action": jnp.asarray([0, 1])}
-    config = base_config()
-    config.loss.gen_file_units = 1.0
-    cfg = LossConfig.from_config(config, std)
-    key = jax.random.key(0)
-    _, terms = generator_loss(graphdef, params, batch, key, cfg)
-    recon, _, _ = model(batch["motion"], batch["mask"], batch["action"], key)
-    scale = jnp.asarray(cfg.position_scale(21, "generator"))
-    expected = losses.reconstruction(recon, batch["motion"], batch["mask"], cfg.velocity, scale)
-    np.testing.assert_allclose(terms["recon"], expected, rtol=1e-5)
-    plain = losses.reconstruction(recon, batch["motion"], batch["mask"], cfg.velocity)
-    assert abs(float(terms["recon"]) - float(plain)) > 1e-3 * float(plain)

@@ -19,6 +19,7 @@ def test_bundled_card_names_its_parameter_file_exactly():
     assert len(data) == card["parameters"]["bytes"] < 10 * 2 ** 20  # a few MB, as the package promises
     assert hashlib.sha256(data).hexdigest() == card["parameters"]["sha256"]
     assert card["config"]["model"]["injection"] == "residual"  # configs/disentangle.py, as the README says
+    assert card["config"]["model"]["sample_sigma"] == 1.5  # its samples low-passed, as configs/disentangle.py's
 
 
 def test_stylize_without_ckpt_writes_a_bvh_that_an_independent_reader_opens(tmp_path, capsys):

@@ -14,22 +14,21 @@ def _from_config(cls, config: Any, std=None):
     """From config.loss; `std` [J, 3] (the data's standardisation) sets the weights of loss.file_units."""
     fields = set(cls.__dataclass_fields__) - {"scale"}
     cfg = cls(**{k: float(config.loss[k]) for k in config.loss.keys() if k in fields})
-    if (cfg.file_units or cfg.gen_file_units) and std is not None:
+    if cfg.file_units and std is not None:
         flat = [float(v) for v in np.asarray(std, np.float64).reshape(-1)]
         mean_sq = sum(v * v for v in flat) / len(flat)
         cfg = dataclasses.replace(cfg, scale=tuple(v / mean_sq ** 0.5 for v in flat))
     return cfg
 
 
-def _position_scale(self, joints: int, branch: str = "stylizer"):
-    """[J, 3] weights of the `branch`'s position errors (None: plain standardised units). With
-    loss.file_units (the stylizer) or loss.gen_file_units (the generator) each coordinate weighs as its standard
-    deviation: errors count as in file units, so a root that drifts costs what it costs in the world, not 1/std of
-    it."""
-    if not (self.file_units if branch == "stylizer" else self.gen_file_units):
+def _position_scale(self, joints: int):
+    """[J, 3] weights of the stylizer's position errors (None: plain standardised units). With
+    loss.file_units each coordinate weighs as its standard deviation: errors count as in file units, so a root that
+    drifts costs what it costs in the world, not 1/std of it."""
+    if not self.file_units:
         return None
     if len(self.scale) != joints * 3:
-        raise ValueError("loss.file_units and loss.gen_file_units need the data's standard deviations (LossConfig.from_config(config, std))")
+        raise ValueError("loss.file_units needs the data's standard deviations (LossConfig.from_config(config, std))")
     return np.asarray(self.scale, np.float32).reshape(joints, 3)
 
 

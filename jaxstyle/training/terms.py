@@ -175,8 +175,7 @@ def generator_loss(graphdef: nnx.GraphDef, params: nnx.State, batch: Batch, key:
     model = nnx.merge(graphdef, params, copy=True)
     x, m = batch["motion"], batch["mask"]
     recon_x, mean, log_var = model(x, m, batch["action"], key)
-    scale = cfg.position_scale(x.shape[2], "generator")
-    terms = {"recon": losses.reconstruction(recon_x, x, m, cfg.velocity, scale),
+    terms = {"recon": losses.reconstruction(recon_x, x, m, cfg.velocity),
              "kl": losses.kl_divergence(mean, log_var)}
     return cfg.gen_recon * terms["recon"] + cfg.kl * terms["kl"], terms
 
