@@ -2,13 +2,15 @@
 
     python research/generation_ground.py --ckpt bundled [--ckpt runs/disentangle-s1 ...] [--samples 32]
 
-Per action, on the draws of eval.py's independent check (``protocol.independent_check``: one motion per random
-training window of that action, of its length; stylized with a training window of the same style), the hand-feature
-judge's recognition (and what it calls the motions it does not recognise) and the physical statistics (``evaluation.independent``) of:
+Per action, on the windows of eval.py's independent check (``protocol.independent_check``: one motion per random
+training window of that action, of its length; stylized with a training window of the same style; the latent draws
+are the probe's own), the hand-feature judge's recognition (and what it calls the motions it does not recognise) and
+the physical statistics (``evaluation.independent``) of:
 
 * the real training windows;
 * the generator's reconstructions of those windows (z the posterior mean): what the decoder can draw;
-* generated motions as drawn, and low-passed over time (``--sigma`` frames: what ``model.sample_sigma`` samples);
+* generated motions as the decoder draws them (a run's ``model.sample_sigma`` set aside), and low-passed over
+  time (``--sigma`` frames: what ``model.sample_sigma`` samples);
 * both stylized (what eval.py's check scores), with one reference code per motion, and the low-passed ones
   stylized then grounded (``grounded``: the lowest foot put on the floor during contacts);
 
@@ -18,6 +20,7 @@ and the jitter: the joints' mean frame-to-frame acceleration, body heights per f
 from __future__ import annotations
 
 import argparse
+import dataclasses
 
 import jax
 import numpy as np
@@ -66,12 +69,19 @@ def reconstructions(run: inference.Run, x: np.ndarray, mask: np.ndarray, actions
     return batching.over_batches(lambda x, m, a: np.asarray(call(x, m, a)), x, mask, actions.astype(np.int32))
 
 
+def raw_samples(run: inference.Run, actions: np.ndarray, key, mask: np.ndarray) -> np.ndarray:
+    """The generator's samples [B, T, J, 3] as the decoder draws them: the run's model.sample_sigma set aside."""
+    model = state.merge(run.graphdefs["generator"], run.params["generator"])
+    model.cfg = dataclasses.replace(model.cfg, sample_sigma=0.0)
+    return np.asarray(jax.jit(lambda a, k, m: model.sample(a, k, m.shape[1], m))(actions.astype(np.int32), key, mask))
+
+
 def variants(run, styler, ds, picks: np.ndarray, rng: np.random.Generator, key,
              sigma: float) -> dict[str, np.ndarray]:
     """{name: world-position windows} of the real windows `picks` and of what `run`'s generator makes for them,
     stylized by `styler`'s stylizer (none when None)."""
     mask, actions, styles = ds.mask[picks], ds.action[picks], ds.style[picks]
-    generated = run.generate(actions, key, mask)
+    generated = raw_samples(run, actions, key, mask)
     smooth = np.asarray(low_pass(generated, mask, sigma))  # what model.sample_sigma = sigma samples
     by_style = {int(s): ds.train_indices[ds.style[ds.train_indices] == s] for s in np.unique(styles)}
     refs = np.asarray([rng.choice(by_style[int(s)]) for s in styles])
@@ -127,7 +137,8 @@ def main() -> None:
     parser.add_argument("--ckpt", action="append", required=True, help="a run with both branches, or 'bundled'")
     parser.add_argument("--stylizer", default=None, help="the run whose stylizer stylizes (default: each run's own)")
     parser.add_argument("--samples", type=int, default=32)
-    parser.add_argument("--sigma", type=float, default=1.5, help="the low-pass's standard deviation in frames")
+    parser.add_argument("--sigma", type=float, default=1.5,
+                        help="the low-pass's standard deviation in frames (the Xia restyling config's model.sample_sigma)")
     parser.add_argument("--data_dir", default=None, help="where the run's data is, if not where it was trained")
     args = parser.parse_args()
     rows = [report(ckpt, args.stylizer, args.samples, args.sigma, args.data_dir) for ckpt in args.ckpt]

@@ -177,15 +177,20 @@ def test_low_pass_is_a_gaussian_over_the_valid_frames_renormalised_at_the_edges(
     x = np.asarray(_x(4, (3, 20, 2, 3)), np.float64)
     lengths = (20, 13, 2)
     mask = np.arange(20)[None] < np.asarray(lengths)[:, None]
-    y = np.asarray(low_pass(jnp.asarray(x, jnp.float32), jnp.asarray(mask), 1.5))
-    for b, n in enumerate(lengths):
-        # scipy's filter with zeros beyond the valid frames, divided by the weight that falls inside them
-        smooth = gaussian_filter1d(x[b, :n], 1.5, axis=0, mode="constant", truncate=3.0)
-        inside = gaussian_filter1d(np.ones(n), 1.5, mode="constant", truncate=3.0)
-        np.testing.assert_allclose(y[b, :n], smooth / inside[:, None, None], atol=1e-5)
-    # On the valid frames an affine map (the standardisation) commutes with it; a constant motion stays put.
+    for sigma in (1.5, 1.1, 0.4):
+        y = np.asarray(low_pass(jnp.asarray(x, jnp.float32), jnp.asarray(mask), sigma))
+        for b, n in enumerate(lengths):
+            # scipy's filter with zeros beyond the valid frames, divided by the weight that falls inside them
+            smooth = gaussian_filter1d(x[b, :n], sigma, axis=0, mode="constant", truncate=3.0)
+            inside = gaussian_filter1d(np.ones(n), sigma, mode="constant", truncate=3.0)
+            np.testing.assert_allclose(y[b, :n], smooth / inside[:, None, None], atol=1e-5)
+        np.testing.assert_array_equal(y[~mask], np.asarray(x, np.float32)[~mask])  # padding kept as it was
+    # An affine map (the standardisation) commutes with it; a constant motion stays put; 0 is off.
     scale, shift = 0.3, 2.0
-    moved = np.asarray(low_pass(jnp.asarray(x * scale + shift, jnp.float32), jnp.asarray(mask), 1.5))
-    np.testing.assert_allclose(moved[mask], y[mask] * scale + shift, atol=1e-5)
+    moved = np.asarray(low_pass(jnp.asarray(x * scale + shift, jnp.float32), jnp.asarray(mask), sigma))
+    np.testing.assert_allclose(moved, y * scale + shift, atol=1e-5)
     still = np.full((1, 20, 2, 3), 7.0, np.float32)
     np.testing.assert_allclose(np.asarray(low_pass(jnp.asarray(still), None, 2.0)), still, rtol=1e-6)
+    np.testing.assert_array_equal(np.asarray(low_pass(jnp.asarray(x, jnp.float32), jnp.asarray(mask), 0.0)),
+                                  np.asarray(x, np.float32))
+    assert low_pass(jnp.asarray(still, jnp.bfloat16), None, 1.5).dtype == jnp.bfloat16

@@ -22,6 +22,26 @@ def test_bundled_card_names_its_parameter_file_exactly():
     assert card["config"]["model"]["sample_sigma"] == 1.5  # its samples low-passed, as configs/disentangle.py's
 
 
+def test_the_bundled_generator_low_passes_its_samples(pretrained):
+    import dataclasses
+
+    import jax
+
+    from jaxstyle.nn.layers import low_pass
+    from jaxstyle.training import state
+
+    model = state.merge(pretrained.graphdefs["generator"], pretrained.params["generator"])
+    assert model.cfg.sample_sigma == 1.5
+    actions, key = np.asarray([0, 1, 4, 4], np.int32), jax.random.key(0)
+    mask = np.ones((4, pretrained.window), bool)
+    got = pretrained.generate(actions, key, mask)
+    model.cfg = dataclasses.replace(model.cfg, sample_sigma=0.0)
+    raw = np.asarray(model.sample(actions, key, mask.shape[1], mask))
+    np.testing.assert_allclose(got, low_pass(raw, mask, 1.5), atol=1e-5)
+    jitter = [np.abs(np.diff(m, 2, axis=1)).mean() for m in (got, raw)]
+    assert jitter[0] < jitter[1] / 3  # the decoder's frame-to-frame noise is what the low-pass takes out
+
+
 def test_stylize_without_ckpt_writes_a_bvh_that_an_independent_reader_opens(tmp_path, capsys):
     bvhio = pytest.importorskip("bvhio", reason="bvhio (test extra) provides the independent reader")
     xia = data_dir("xia")

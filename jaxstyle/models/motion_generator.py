@@ -19,9 +19,9 @@ import numpy as np
 from flax import nnx
 
 from jaxstyle.models.config import ModelConfig
-from jaxstyle.nn.layers import low_pass
 from jaxstyle.models.extractors import pool
 from jaxstyle.models.extractors import StyleExtractor, run_blocks, sa_ta_blocks
+from jaxstyle.nn.layers import low_pass
 
 
 class MotionGenerator(nnx.Module):
@@ -76,7 +76,7 @@ class MotionGenerator(nnx.Module):
             mean, scale = (jax.lax.stop_gradient(p[...][action]) for p in (self.prior_mean, self.prior_scale))
             z = mean + jnp.einsum("bij,bj->bi", scale, z)
         motion = self.decode(z, action, frames, mask)
-        return low_pass(motion, mask, self.cfg.sample_sigma) if self.cfg.sample_sigma else motion
+        return low_pass(motion, mask, self.cfg.sample_sigma)
 
 
 def fit_prior(mean: np.ndarray, log_var: np.ndarray, actions: np.ndarray,

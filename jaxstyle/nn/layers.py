@@ -1,4 +1,5 @@
-"""The layers of the blocks: masked instance norm and AdaIN, MLP, embeddings, attention, dynamic AdaIN."""
+"""The layers of the blocks: masked instance norm and AdaIN, MLP, embeddings, attention, dynamic AdaIN; and a
+masked low-pass over time of any [B, T, ...] array (the generator's samples, the stylizer's output)."""
 
 from __future__ import annotations
 
@@ -24,21 +25,20 @@ def moments(x: jax.Array, axis: int, mask: jax.Array | None = None) -> tuple[jax
 
 
 def low_pass(x: jax.Array, mask: jax.Array | None, sigma: float) -> jax.Array:
-    """x [B, T, ...] averaged over TIME with Gaussian weights of standard deviation `sigma` frames (cut at 3 sigma),
-    over the valid frames of `mask` [B, T] only: each frame's weights sum to 1, so edges and padding pull nothing in,
-    and an affine map of x (standardisation) commutes with it."""
-    radius = max(int(np.ceil(3.0 * sigma)), 1)
-    offsets = np.arange(-radius, radius + 1)
-    kernel = np.exp(-0.5 * (offsets / sigma) ** 2)
-    t = x.shape[1]
-    weights = np.zeros((t, t), np.float32)  # [to, from]
-    for i in range(t):
-        frames = i + offsets
-        keep = (frames >= 0) & (frames < t)
-        weights[i, frames[keep]] = kernel[keep]
-    w = jnp.asarray(weights)[None] * (jnp.ones(x.shape[:2], x.dtype) if mask is None else mask.astype(x.dtype))[:, None]
-    w = w / jnp.maximum(w.sum(-1, keepdims=True), 1e-12)
-    return jnp.einsum("bst,bt...->bs...", w, x)
+    """x [B, T, ...] low-passed over TIME: each valid frame of `mask` [B, T] becomes the mean of the valid frames
+    within 3 `sigma` of it (as scipy.ndimage rounds the radius), weighed by a Gaussian of standard deviation `sigma`
+    frames and renormalised, so that edges and padding pull nothing in and an affine map of x (the standardisation)
+    commutes with it. Padded frames keep their values; `sigma` 0 returns x."""
+    if sigma <= 0:
+        return x
+    radius = max(int(3.0 * sigma + 0.5), 1)
+    offsets = np.arange(x.shape[1])[None, :] - np.arange(x.shape[1])[:, None]  # [to, from]
+    kernel = np.where(np.abs(offsets) <= radius, np.exp(-0.5 * (offsets / sigma) ** 2), 0.0)
+    valid = jnp.ones(x.shape[:2], bool) if mask is None else mask.astype(bool)
+    w = jnp.asarray(kernel, x.dtype)[None] * valid[:, None, :].astype(x.dtype)
+    w = w / jnp.maximum(w.sum(-1, keepdims=True), jnp.finfo(x.dtype).tiny)
+    out = jnp.einsum("bst,bt...->bs...", w, x)
+    return jnp.where(valid.reshape(valid.shape + (1,) * (x.ndim - 2)), out, x)
 
 
 def instance_norm(x: jax.Array, axis: int, mask: jax.Array | None = None, eps: float = 1e-5) -> jax.Array:
