@@ -54,8 +54,6 @@ def base_config() -> ml_collections.ConfigDict:
                                      # action, a Gaussian fitted to the training windows' posteriors at every checkpoint
     c.model.sample_sigma = 0.0   # not in the paper: generated motions low-passed over time by a Gaussian of this many
                                  # frames (its standard deviation) when sampling; training is unchanged (0: off)
-    c.model.output_sigma = 0.0   # not in the paper: the stylizer's restyled windows low-passed over time the same way
-                                 # at inference (transfer, stylized generation, evaluation); training is unchanged
     c.model.blocks = "both"      # "both" (SA and TA), "spatial" (SA only), "temporal" (TA only)
     c.model.layer_norm = True    # pre-LayerNorm in SA/TA blocks
     c.model.projection_head = True  # MLP head before each contrastive loss (as in Khosla et al.)

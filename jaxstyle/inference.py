@@ -25,7 +25,6 @@ from jaxstyle import atomic, batching
 from jaxstyle.config import upgrade
 from jaxstyle.models import style_code
 from jaxstyle.models.stylizer import LEGACY_PATHS
-from jaxstyle.nn.layers import low_pass
 from jaxstyle.data import dataset as dataset_lib
 from jaxstyle.data import synthetic
 from jaxstyle.training import run_files, state
@@ -258,7 +257,7 @@ def _content_features(model, x, m):
 
 
 def _inject_features(model, cf, code, m):
-    return low_pass(model.inject(cf, code, m), m, model.output_sigma)
+    return model.inject(cf, code, m)
 
 
 def _generate(model, actions, key, m):

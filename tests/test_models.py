@@ -39,21 +39,6 @@ def test_stylizer_shapes_and_masking():
     chex.assert_shape(model.style_embedding(sf, m), (4, 16))
 
 
-def test_output_sigma_low_passes_the_restyled_windows_at_inference_only():
-    from jaxstyle import inference
-    from jaxstyle.nn.layers import low_pass
-
-    cfg = ModelConfig(frames=8, dim=16, depth=1, heads=2, latent_dim=8, output_sigma=1.5)
-    smooth, plain = Stylizer(cfg, rngs=nnx.Rngs(0)), Stylizer(CFG, rngs=nnx.Rngs(0))
-    content, style, m = _motion(0), _motion(1), _mask()
-    cf, code = plain.content_features(content, m), plain.style_code(plain.style_features(style, m), m)
-    raw = plain.inject(cf, code, m)
-    np.testing.assert_array_equal(inference._inject_features(plain, cf, code, m), raw)
-    np.testing.assert_allclose(inference._inject_features(smooth, cf, code, m), low_pass(raw, m, 1.5), atol=1e-6)
-    # Training calls the network itself: unfiltered.
-    np.testing.assert_array_equal(smooth(content, m, style, m), plain(content, m, style, m))
-
-
 def test_reference_may_have_another_length():
     model = Stylizer(CFG, rngs=nnx.Rngs(0))
     y = model(_motion(0), None, _motion(1, t=5), None)

@@ -23,9 +23,8 @@ def _check(self) -> None:
                          "carries to the output; set model.output_residual=True or switch it off")
     if self.dim % self.heads:
         raise ValueError(f"model.dim ({self.dim}) must be a multiple of model.heads ({self.heads})")
-    for name in ("sample_sigma", "output_sigma"):
-        if not getattr(self, name) >= 0:
-            raise ValueError(f"model.{name} must be a number of frames >= 0 (0: off), got {getattr(self, name)!r}")
+    if not self.sample_sigma >= 0:
+        raise ValueError(f"model.sample_sigma must be a number of frames >= 0 (0: off), got {self.sample_sigma!r}")
     if self.depth < 1:
         raise ValueError(f"model.depth must be at least 1, got {self.depth}")
 

@@ -44,7 +44,6 @@ class Stylizer(nnx.Module):
         self.content_extractor = ContentExtractor(cfg, rngs=rngs)
         self.style_injector = StyleInjector(cfg, rngs=rngs)
         self.output_residual = cfg.output_residual
-        self.output_sigma = cfg.output_sigma  # read at inference only (inference.Run.inject_features)
         # Projection heads of the two contrastive losses (Khosla et al. 2020 use one too).
         head = ProjectionHead if cfg.projection_head else (lambda dim, rngs: Identity())
         self.style_head = head(cfg.dim, rngs=rngs)

@@ -1,5 +1,5 @@
 """The layers of the blocks: masked instance norm and AdaIN, MLP, embeddings, attention, dynamic AdaIN; and a
-masked low-pass over time of any [B, T, ...] array (the generator's samples, the stylizer's output)."""
+masked low-pass over time of any [B, T, ...] array (the generator's samples)."""
 
 from __future__ import annotations
 
