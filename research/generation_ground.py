@@ -27,7 +27,7 @@ import numpy as np
 from common import load_ckpt
 
 from jaxstyle import batching, contacts, inference, skeleton
-from jaxstyle.evaluation import independent
+from jaxstyle.evaluation import independent, protocol
 from jaxstyle.nn.layers import low_pass
 from jaxstyle.training import state
 
@@ -57,36 +57,35 @@ def grounded(windows: np.ndarray, mask: np.ndarray, fps: float, height: float) -
     return out
 
 
-def reconstructions(run: inference.Run, x: np.ndarray, mask: np.ndarray, actions: np.ndarray) -> np.ndarray:
-    """The generator's reconstructions [B, T, J, 3] of standardised windows, z the posterior mean."""
+def generator_calls(run: inference.Run):
+    """(reconstruct, sample), jitted once per run: the generator's reconstructions [B, T, J, 3] of standardised
+    windows (z the posterior mean), and its samples as the decoder draws them (the run's model.sample_sigma set
+    aside)."""
     model = state.merge(run.graphdefs["generator"], run.params["generator"])
+    model.cfg = dataclasses.replace(model.cfg, sample_sigma=0.0)
 
     @jax.jit
-    def call(x, m, a):
+    def reconstruct(x, m, a):
         mean, _ = model.encode(x, m, a)
         return model.decode(mean, a, x.shape[1], m)
 
-    return batching.over_batches(lambda x, m, a: np.asarray(call(x, m, a)), x, mask, actions.astype(np.int32))
+    sample = jax.jit(lambda a, k, m: model.sample(a, k, m.shape[1], m))
+    return (lambda x, m, a: batching.over_batches(lambda *b: np.asarray(reconstruct(*b)), x, m, a.astype(np.int32)),
+            lambda a, k, m: np.asarray(sample(a.astype(np.int32), k, m)))
 
 
-def raw_samples(run: inference.Run, actions: np.ndarray, key, mask: np.ndarray) -> np.ndarray:
-    """The generator's samples [B, T, J, 3] as the decoder draws them: the run's model.sample_sigma set aside."""
-    model = state.merge(run.graphdefs["generator"], run.params["generator"])
-    model.cfg = dataclasses.replace(model.cfg, sample_sigma=0.0)
-    return np.asarray(jax.jit(lambda a, k, m: model.sample(a, k, m.shape[1], m))(actions.astype(np.int32), key, mask))
-
-
-def variants(run, styler, ds, picks: np.ndarray, rng: np.random.Generator, key,
+def variants(calls, styler, ds, picks: np.ndarray, rng: np.random.Generator, key,
              sigma: float) -> dict[str, np.ndarray]:
-    """{name: world-position windows} of the real windows `picks` and of what `run`'s generator makes for them,
-    stylized by `styler`'s stylizer (none when None)."""
+    """{name: world-position windows} of the real windows `picks` and of what the generator (`calls`, from
+    ``generator_calls``) makes for them, stylized by `styler`'s stylizer (none when None)."""
+    reconstruct, sample = calls
     mask, actions, styles = ds.mask[picks], ds.action[picks], ds.style[picks]
-    generated = raw_samples(run, actions, key, mask)
+    generated = sample(actions, key, mask)
     smooth = np.asarray(low_pass(generated, mask, sigma))  # what model.sample_sigma = sigma samples
-    by_style = {int(s): ds.train_indices[ds.style[ds.train_indices] == s] for s in np.unique(styles)}
+    by_style = protocol._by_label(ds.style, ds.train_indices)
     refs = np.asarray([rng.choice(by_style[int(s)]) for s in styles])
     out = {"real": ds.windows[picks],
-           "reconstructed": ds.denormalize(reconstructions(run, ds.motion(picks), mask, actions)),
+           "reconstructed": ds.denormalize(reconstruct(ds.motion(picks), mask, actions)),
            "generated": ds.denormalize(generated),
            "generated, low-passed": ds.denormalize(smooth)}
     if styler is not None:
@@ -108,6 +107,7 @@ def report(ckpt: str, stylizer: str | None, samples: int, sigma: float, data_dir
     train = ds.train_indices
     judge = independent.HandJudge(ds.windows[train], ds.mask[train], ds.action[train])
     rng = np.random.default_rng(0)
+    calls = generator_calls(run)
     rows = []
     print(f"\n{ckpt}: {samples} motions per action, low-pass sigma {sigma} frames, stylized by "
           f"{stylizer or (ckpt if styler else 'none')}; lengths in body heights")
@@ -120,7 +120,7 @@ def report(ckpt: str, stylizer: str | None, samples: int, sigma: float, data_dir
         picks = rng.choice(pool, samples)
         mask = ds.mask[picks]
         key = jax.random.fold_in(jax.random.key(0), a)
-        for label, w in variants(run, styler, ds, picks, rng, key, sigma).items():
+        for label, w in variants(calls, styler, ds, picks, rng, key, sigma).items():
             called = judge.predict(w, mask)
             got = (called == a).sum()
             others = ", ".join(f"{ds.actions[c]} {n}" for c, n in zip(*np.unique(called[called != a], return_counts=True)))
