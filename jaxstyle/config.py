@@ -85,6 +85,9 @@ def base_config() -> ml_collections.ConfigDict:
     c.train = ml_collections.ConfigDict()
     c.train.generator = True     # train the motion generator branch
     c.train.stylizer = True      # train the stylizer branch
+    c.train.exclude_styles = ""  # not in the paper: styles (comma-separated names) whose windows training never draws,
+                                 # for a style the model must learn by jaxstyle adapt (the split and standardisation
+                                 # are unchanged); "" none
     c.train.batch_size = 20
     c.train.learning_rate = 1e-3
     c.train.ema = 0.0            # not in the paper: decay per step of a running average of the weights, which the run is used with (0: off)

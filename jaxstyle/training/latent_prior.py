@@ -17,10 +17,11 @@ def _posterior(model, x, m, a):
     return model.encode(x, m, a)
 
 
-def refit(graphdef: nnx.GraphDef, params: nnx.State, ds: MotionDataset) -> nnx.State:
-    """The generator's parameters with its prior fitted to the posteriors of `ds`'s training windows (on a
-    large dataset, the evenly spaced subset that feature separation uses)."""
-    rows = ds.train_indices[evaluation_windows(len(ds.train_indices))]
+def refit(graphdef: nnx.GraphDef, params: nnx.State, ds: MotionDataset, train: np.ndarray | None = None) -> nnx.State:
+    """The generator's parameters with its prior fitted to the posteriors of the training windows `train` (default
+    `ds`'s; on a large dataset, the evenly spaced subset that feature separation uses)."""
+    train = ds.train_indices if train is None else np.asarray(train)
+    rows = train[evaluation_windows(len(train))]
     call = batching.bound(graphdef, _posterior, params)
     mean, log_var = batching.over_batches(call, ds.normalize(ds.windows[rows]), ds.mask[rows],
                                           ds.action[rows].astype(np.int32))

@@ -136,7 +136,11 @@ def _setup(config: ml_collections.ConfigDict, workdir: pathlib.Path) -> _Session
     logging.info("data: %s%s, %d training and %d validation windows (cache %s)", ds.spec.dataset,
                  " (SYNTHETIC)" if ds.spec.dataset == "synthetic" else "", len(ds.train_indices),
                  len(ds.val_indices), "hit" if ds.cache_hit else f"built in {ds.entry}")
-    sampler = BalancedSampler(ds.train_indices, ds.style, ds.action, int(tc.batch_size), int(config.seed))
+    train = run_files.training_windows(config, ds)
+    if len(train) < len(ds.train_indices):
+        logging.info("train.exclude_styles=%r: %d of the %d training windows are drawn", str(tc.exclude_styles),
+                     len(train), len(ds.train_indices))
+    sampler = BalancedSampler(train, ds.style, ds.action, int(tc.batch_size), int(config.seed))
     mesh = sharding.make_mesh()
     sharding.check_batch_size(int(tc.batch_size), mesh)
     prepare_workdir(workdir, config, ds)
@@ -235,9 +239,11 @@ def _fit_latent_prior(s: _Session) -> None:
     if "generator" not in s.branches or s.config.model.latent_prior != "fitted":
         return
     g = dict(s.train_state["generator"])
+    train = run_files.training_windows(s.config, s.ds)
     for weights in ("params", "ema"):  # the average's prior is fitted to what the average encodes
         if weights in g:
-            g[weights] = sharding.replicate(latent_prior.refit(s.graphdefs["generator"], g[weights], s.ds), s.mesh)
+            g[weights] = sharding.replicate(latent_prior.refit(s.graphdefs["generator"], g[weights], s.ds, train),
+                                            s.mesh)
     s.train_state["generator"] = g
 
 

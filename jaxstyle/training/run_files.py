@@ -21,6 +21,23 @@ class RunError(ValueError):
     """A run directory that cannot be used; the message says why and what to do."""
 
 
+def excluded_styles(config: ml_collections.ConfigDict, styles) -> tuple[int, ...]:
+    """The style ids of train.exclude_styles (comma-separated names of `styles`); RunError naming an unknown one."""
+    names = [n.strip() for n in str(config.train.get("exclude_styles", "")).split(",") if n.strip()]
+    unknown = [n for n in names if n not in styles]
+    if unknown:
+        raise RunError(f"train.exclude_styles: unknown style(s) {', '.join(map(repr, unknown))}; the data's styles "
+                       f"are {', '.join(styles)}")
+    return tuple(sorted({list(styles).index(n) for n in names}))
+
+
+def training_windows(config: ml_collections.ConfigDict, ds: MotionDataset) -> np.ndarray:
+    """The windows training draws: the split's training windows less those of train.exclude_styles."""
+    train = np.asarray(ds.train_indices)
+    excluded = excluded_styles(config, ds.styles)
+    return train[~np.isin(ds.style[train], excluded)] if excluded else train
+
+
 def model_config(config: ml_collections.ConfigDict, actions, styles=None) -> ModelConfig:
     """The networks' sizes: the config's model section and window length, and the data's numbers of actions
     and (when given) styles."""
