@@ -66,6 +66,12 @@ class Model:
         return int(self.info["window"])
 
     @property
+    def trained_styles(self) -> list[str]:
+        """The styles training drew windows of: all but train.exclude_styles."""
+        excluded = run_files.excluded_styles(self.config, self.styles)
+        return [s for i, s in enumerate(self.styles) if i not in excluded]
+
+    @property
     def trained_actions(self) -> list[str]:
         """The actions the run had training windows of (all of them for runs that predate the record)."""
         frames = self.info.get("action_frames")

@@ -256,6 +256,9 @@ def style_code(run: Run, style: Clip | str | StyleCode, body: retarget.Body | No
         hint = (" (a reference clip is passed as transfer.load_clip(path))"
                 if style.lower().endswith(".bvh") or os.path.exists(style) else "")
         raise TransferError(f"unknown style {style!r}; this run knows: {', '.join(run.styles)}{hint}")
+    if style not in run.trained_styles:
+        raise TransferError(f"style {style!r} was left out of this run's training (train.exclude_styles), so its "
+                            "learned code is untrained; pass a reference clip, or a style file from jaxstyle adapt")
     return run.style_code(None, labels=np.asarray([run.styles.index(style)]))[0]
 
 
@@ -290,13 +293,16 @@ ADAPT_LEARNING_RATE = 0.02
 ADAPT_WINDOWS = 64
 
 
-def adapt(run: Run, clips: list[Clip], name: str) -> StyleCode:
+def adapt(run: Run, clips: list[Clip], name: str, restyled: bool = True) -> StyleCode:
     """The style code of a style the run never saw, fitted to a few clips of it (any actions, any mapped skeleton).
 
     The fit is the training's reconstruction with the network held fixed: the code with which the stylizer rebuilds
     the clips' own windows from their content features, started from the code the run reads from them (the mean of
-    their windows' codes: for a prototype code, a blend of the styles it knows). ``stylize`` and ``generate`` take
-    the result in place of a reference; it belongs to this run's stylizer alone (``StyleCode.check``).
+    their windows' codes: for a prototype code, a blend of the styles it knows). With `restyled` (for runs with a
+    learned code per style) it also rebuilds each window from the content features of the window restyled into one
+    of the styles the run was trained on (in turn): content that no longer carries the new style, the same frames.
+    ``stylize`` and ``generate`` take the result in place of a reference; it belongs to this run's stylizer alone
+    (``StyleCode.check``).
     """
     run.require("stylizer")
     if run.label_conditioned:
@@ -313,6 +319,8 @@ def adapt(run: Run, clips: list[Clip], name: str) -> StyleCode:
         x, m = x[keep], m[keep]
     start = batching.over_batches(run.style_code, x, m, size=WINDOWS_PER_CALL).mean(axis=0)
     cf = batching.over_batches(run.content_features, x, m, size=WINDOWS_PER_CALL)
+    if restyled and run.codes_per_style:
+        cf, x, m = _with_restyled(run, cf, x, m)
     rows = batching.bucket_size(len(x))  # one compiled fit per bucket of window counts
     pad = rows - len(x)
     cf, x = (np.concatenate([a, np.zeros((pad,) + a.shape[1:], a.dtype)]) for a in (cf, x))
@@ -321,6 +329,16 @@ def adapt(run: Run, clips: list[Clip], name: str) -> StyleCode:
     code, losses = fit(cf, x, m, np.asarray(start, np.float32))
     return StyleCode(name=name, code=np.asarray(code), model=run.stylizer_fingerprint,
                      clips=tuple(clip.path for clip in clips), fit=(float(losses[0]), float(losses[-1])))
+
+
+def _with_restyled(run: Run, cf: np.ndarray, x: np.ndarray, m: np.ndarray):
+    """The fit's rows doubled: each window's content features, and those of the window restyled into one trained
+    style (in turn), both with the window itself as the target."""
+    known = np.asarray([run.styles.index(s) for s in run.trained_styles])
+    codes = run.style_code(None, labels=known[np.arange(len(x)) % len(known)])
+    other = batching.over_batches(run.inject_features, cf, codes, m, size=WINDOWS_PER_CALL)
+    cf_other = batching.over_batches(run.content_features, other, m, size=WINDOWS_PER_CALL)
+    return np.concatenate([cf, cf_other]), np.concatenate([x, x]), np.concatenate([m, m])
 
 
 def _fit_code(model, cf, target, mask, start):

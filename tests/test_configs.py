@@ -103,6 +103,7 @@ INFRASTRUCTURE = {
     "loss.temperature", "loss.recon", "loss.style_con", "loss.content_con", "loss.velocity", "loss.gen_recon",
     "loss.kl", "train.generator", "train.stylizer", "train.batch_size", "train.learning_rate", "train.grad_clip",
     "train.num_steps", "train.log_every", "train.eval_every", "train.checkpoint_every", "train.keep_checkpoints",
+    "train.exclude_styles",  # which windows a run may draw, as data.split_seed: the leave-one-style-out table
 }
 
 

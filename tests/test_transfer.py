@@ -506,3 +506,30 @@ def test_a_style_file_round_trips_and_anything_else_is_refused_by_name(tmp_path)
                          ("newer.npz", "style file version 99"), ("absent.npz", "no such style file")):
         with pytest.raises(RunError, match=f"{tmp_path / bad}: .*{message}"):
             inference.StyleCode.load(tmp_path / bad)
+
+
+def test_a_style_left_out_of_training_is_never_drawn_refused_by_name_and_fitted_by_adapt(tiny_cache, tmp_path):
+    from jaxstyle import data, inference
+    from jaxstyle.training import train
+    from jaxstyle.training.run_files import training_windows
+    from tiny import tiny_config
+    config = tiny_config(tiny_cache, **{"train.num_steps": 2, "train.exclude_styles": "old, proud",
+                                        "model.style_pool": "prototype", "loss.style_class": 1.0,
+                                        "model.latent_prior": "fitted"})
+    ds = data.load(data.DataSpec.from_config(config), tiny_cache)
+    drawn = training_windows(config, ds)
+    left_out = [ds.styles.index("old"), ds.styles.index("proud")]
+    assert len(drawn) and not np.isin(ds.style[drawn], left_out).any()
+    np.testing.assert_array_equal(drawn, ds.train_indices[~np.isin(ds.style[ds.train_indices], left_out)])
+    train(config, tmp_path / "run")
+    run = inference.load_run(tmp_path / "run")
+    assert run.trained_styles == [s for s in run.styles if s not in ("old", "proud")]
+    with pytest.raises(transfer.TransferError, match="'old' was left out of this run's training"):
+        transfer.style_code(run, "old", None)
+    clip = transfer.load_clip_from_motion(_synthetic_motion("walk", "old", fps=30.0), "old_walk.bvh")
+    own = transfer.adapt(run, [clip], "old-fit", restyled=False)
+    both = transfer.adapt(run, [clip], "old-fit")
+    assert np.isfinite(both.code).all() and not np.allclose(own.code, both.code)
+    assert both.fit[1] < both.fit[0]
+    with pytest.raises(RunError, match="train.exclude_styles: unknown style\\(s\\) 'olde'"):
+        train(tiny_config(tiny_cache, **{"train.exclude_styles": "olde"}), tmp_path / "bad")
