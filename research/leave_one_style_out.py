@@ -34,7 +34,7 @@ import jax
 import numpy as np
 
 from jaxstyle import batching, inference, transfer
-from jaxstyle.evaluation import metrics, protocol
+from jaxstyle.evaluation import independent, metrics, protocol
 from jaxstyle.evaluation.config import eval_config
 
 
@@ -49,28 +49,46 @@ def style_pairs(ds, style: int, replications: int, contents: int) -> tuple[np.nd
     return np.concatenate(content), np.concatenate(ref)
 
 
-def scores(ctx: protocol.Context, content: np.ndarray, out: np.ndarray, style: int) -> dict[str, float]:
-    """CRA and SRA (%) of the results `out` of the contents `content`, meant to be in `style`."""
-    key = jax.random.key(0)
-    lengths = ctx.ds.lengths[content]
+def style_judges(ds) -> dict[int, independent.HandJudge]:
+    """Per action, a nearest-class-mean judge of style on hand-made features, fitted on the real training windows of
+    every style (shares nothing with the model or the evaluators)."""
+    judges = {}
+    for a in np.unique(ds.action[ds.train_indices]):
+        rows = ds.train_indices[ds.action[ds.train_indices] == a]
+        judges[int(a)] = independent.HandJudge(ds.windows[rows], ds.mask[rows], ds.style[rows])
+    return judges
+
+
+def scores(ctx: protocol.Context, content: np.ndarray, out: np.ndarray, style: int,
+           judges: dict[int, independent.HandJudge]) -> dict[str, float]:
+    """CRA and SRA (%) of the results `out` of the contents `content`, meant to be in `style`, and the share the
+    hand-feature judge of each content's action names `style`."""
+    ds, key = ctx.ds, jax.random.key(0)
+    lengths = ds.lengths[content]
     _, lg_act = ctx.predict("stgcn_action", out, lengths, key, batching.BATCH)
     _, lg_sty = ctx.predict("stgcn_style", out, lengths, key, batching.BATCH)
-    return {"cra": 100 * metrics.accuracy(lg_act, ctx.ds.action[content]),
-            "sra": 100 * metrics.accuracy(lg_sty, np.full(len(content), style)), "n": len(content)}
+    positions, named = ds.denormalize(out), np.zeros(len(content), bool)
+    for a, judge in judges.items():
+        rows = ds.action[content] == a
+        if rows.any():
+            named[rows] = judge.predict(positions[rows], ds.mask[content[rows]]) == style
+    return {"cra": 100 * metrics.accuracy(lg_act, ds.action[content]),
+            "sra": 100 * metrics.accuracy(lg_sty, np.full(len(content), style)), "judge": 100 * named.mean(),
+            "n": len(content)}
 
 
-def read_row(ctx: protocol.Context, content: np.ndarray, ref: np.ndarray, style: int) -> dict[str, float]:
+def read_row(ctx: protocol.Context, content: np.ndarray, ref: np.ndarray, style: int, judges) -> dict[str, float]:
     """The code read from each pair's reference, as eval.py transfers."""
-    return scores(ctx, content, protocol.stylize_pairs(ctx, content, ref, size=batching.BATCH), style)
+    return scores(ctx, content, protocol.stylize_pairs(ctx, content, ref, size=batching.BATCH), style, judges)
 
 
-def code_row(ctx: protocol.Context, content: np.ndarray, code: np.ndarray, style: int) -> dict[str, float]:
+def code_row(ctx: protocol.Context, content: np.ndarray, code: np.ndarray, style: int, judges) -> dict[str, float]:
     """One code [J, D] for every pair."""
     cf = ctx.content_features(content)
     codes = np.broadcast_to(code, (len(content),) + code.shape).astype(np.float32)
     out = batching.over_batches(ctx.run.inject_features, cf, np.ascontiguousarray(codes), ctx.ds.mask[content],
                                 size=batching.BATCH)
-    return scores(ctx, content, out, style)
+    return scores(ctx, content, out, style, judges)
 
 
 def adapted(run: inference.Run, ds, style: int, data_dir: pathlib.Path, restyled: bool) -> tuple[np.ndarray, str]:
@@ -88,7 +106,7 @@ def style_table(name: str, args, cfg) -> dict[str, dict[str, float]]:
     s = ds.styles.index(name)
     content, ref = style_pairs(ds, s, int(cfg.replications), int(cfg.transfer_contents))
     data_dir = pathlib.Path(args.data_dir or ds.spec.data_dir)
-    rows, notes = {}, {}
+    rows, notes, judges = {}, {}, style_judges(ds)
     runs = {"seen": seen, "left_out": inference.load_run(args.left_out.format(style=name))}
     if args.paper:
         runs["paper"] = inference.load_run(args.paper.format(style=name))
@@ -96,19 +114,19 @@ def style_table(name: str, args, cfg) -> dict[str, dict[str, float]]:
         if inference.load_dataset(run, data_dir=args.data_dir).key != ds.key:
             raise SystemExit(f"{run.workdir}: trained on other data or another split than {args.seen}")
         ctx = common.evaluation_context(run, ds, cfg, args.evaluators)
-        rows[f"{label}, reference read"] = read_row(ctx, content, ref, s)
+        rows[f"{label}, reference read"] = read_row(ctx, content, ref, s, judges)
         for restyled, how in ((False, "own windows"), (True, "own and restyled windows"))[:2 * (label != "paper")]:
             code, notes[f"{label}, {how}"] = adapted(run, ds, s, data_dir, restyled)
-            rows[f"{label}, adapted ({how})"] = code_row(ctx, content, code, s)
+            rows[f"{label}, adapted ({how})"] = code_row(ctx, content, code, s, judges)
         if label == "seen":
-            same = np.searchsorted(np.unique(content), content)
-            unchanged = ctx.motion(np.unique(content))[same]
-            rows["content unchanged"] = scores(ctx, content, unchanged, s)
+            rows["content unchanged"] = scores(ctx, content, ctx.motion(content), s, judges)
+            real = ds.val_indices[ds.style[ds.val_indices] == s]
+            rows["real validation windows of the style"] = scores(ctx, real, ctx.motion(real), s, judges)
     print(f"\n### {name} ({len(content)} pairs over {cfg.replications} replications; adapt: "
           + "; ".join(f"{k} {v}" for k, v in notes.items()) + ")\n")
-    print("| row | SRA on the style % | CRA % |\n|---|---|---|")
+    print("| row | SRA on the style % | CRA % | hand judge names the style % |\n|---|---|---|---|")
     for row, v in rows.items():
-        print(f"| {row} | {v['sra']:.2f} | {v['cra']:.2f} |")
+        print(f"| {row} | {v['sra']:.2f} | {v['cra']:.2f} | {v['judge']:.2f} |")
     return rows
 
 
@@ -126,12 +144,13 @@ def main() -> None:
     cfg.replications = args.replications
     tables = {name: style_table(name, args, cfg) for name in args.styles.split(",")}
     print(f"\n### mean over {len(tables)} left-out styles (one training per style and row)\n")
-    print("| row | SRA on the style % | CRA % |\n|---|---|---|")
+    print("| row | SRA on the style % | CRA % | hand judge names the style % |\n|---|---|---|---|")
     for row in next(iter(tables.values())):
-        sra = [t[row]["sra"] for t in tables.values()]
-        cra = [t[row]["cra"] for t in tables.values()]
-        print(f"| {row} | {np.mean(sra):.2f} [{' / '.join(f'{x:.1f}' for x in sra)}] | "
-              f"{np.mean(cra):.2f} [{' / '.join(f'{x:.1f}' for x in cra)}] |")
+        cells = []
+        for metric in ("sra", "cra", "judge"):
+            v = [t[row][metric] for t in tables.values()]
+            cells.append(f"{np.mean(v):.2f} [{' / '.join(f'{x:.1f}' for x in v)}]")
+        print(f"| {row} | " + " | ".join(cells) + " |")
 
 
 if __name__ == "__main__":
