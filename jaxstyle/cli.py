@@ -351,7 +351,8 @@ def _adapt(args) -> None:
     print(f"{_describe(run)}: fitting the style {args.name!r} to {len(clips)} clip(s)")
     code = transfer.adapt(run, clips, args.name)
     code.save(args.out)
-    print(f"reconstruction error of the clips' windows: {code.fit[0]:.4f} with the code read from them, "
+    source = "their own and their restyled content" if run.codes_per_style else "their own content"
+    print(f"error rebuilding the clips' windows from {source}: {code.fit[0]:.4f} with the code read from them, "
           f"{code.fit[1]:.4f} fitted")
     print(f"wrote {args.out} ({os.path.getsize(args.out) / 1024:.1f} KB; use it as --style-file with this model)")
 

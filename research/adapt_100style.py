@@ -62,7 +62,8 @@ def main() -> None:
         print(f"| `{name}` | {distance(views['content']):.2f} | {distance(views['result']):.2f} | "
               + " | ".join(f"{distance(r):.2f}" for r in results.values()) + " |")
         if args.gif and n == 0:
-            render.animate([views["content"], views["reference"], views["result"],
+            frames = len(views["content"])  # the reference is longer: shown over the content's frames
+            render.animate([views["content"], views["reference"][:frames], views["result"],
                             results["fitted, own and restyled windows"]], args.gif,
                            titles=["content", "100STYLE reference", "reference read", "fitted (adapt)"], fps=run.fps)
 
