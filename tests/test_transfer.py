@@ -526,6 +526,8 @@ def test_a_style_left_out_of_training_is_never_drawn_refused_by_name_and_fitted_
     assert run.trained_styles == [s for s in run.styles if s not in ("old", "proud")]
     with pytest.raises(transfer.TransferError, match="'old' was left out of this run's training"):
         transfer.style_code(run, "old", None)
+    from jaxstyle.evaluation import protocol
+    assert not protocol.has_named_row(run)  # eval.py's style-named row would score the untrained codes
     clip = transfer.load_clip_from_motion(_synthetic_motion("walk", "old", fps=30.0), "old_walk.bvh")
     own = transfer.adapt(run, [clip], "old-fit", restyled=False)
     both = transfer.adapt(run, [clip], "old-fit")
@@ -533,3 +535,6 @@ def test_a_style_left_out_of_training_is_never_drawn_refused_by_name_and_fitted_
     assert both.fit[1] < both.fit[0]
     with pytest.raises(RunError, match="train.exclude_styles: unknown style\\(s\\) 'olde'"):
         train(tiny_config(tiny_cache, **{"train.exclude_styles": "olde"}), tmp_path / "bad")
+    all_but_one = ",".join(ds.styles[1:])
+    with pytest.raises(RunError, match="leaves fewer than 2 of the data's 8 styles"):
+        train(tiny_config(tiny_cache, **{"train.exclude_styles": all_but_one}), tmp_path / "bad")

@@ -287,8 +287,9 @@ def transfer_pairs(ds: MotionDataset, rng: np.random.Generator, max_contents: in
 
 def has_named_row(run) -> bool:
     """Whether Table 2 gets the "style named" row for this run: a learned code per style that its
-    reference path does not already use (a label-conditioned run's own row is the named one)."""
-    return run.codes_per_style and not run.label_conditioned
+    reference path does not already use (a label-conditioned run's own row is the named one), and that was trained
+    on every style (a style left out of training, train.exclude_styles, has an untrained code)."""
+    return run.codes_per_style and not run.label_conditioned and len(run.trained_styles) == len(run.styles)
 
 
 def transfer_replication(ctx: Context, r: int) -> tuple[dict[str, dict[str, float]], dict[str, np.ndarray]]:

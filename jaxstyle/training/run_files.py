@@ -28,7 +28,11 @@ def excluded_styles(config: ml_collections.ConfigDict, styles) -> tuple[int, ...
     if unknown:
         raise RunError(f"train.exclude_styles: unknown style(s) {', '.join(map(repr, unknown))}; the data's styles "
                        f"are {', '.join(styles)}")
-    return tuple(sorted({list(styles).index(n) for n in names}))
+    excluded = tuple(sorted({list(styles).index(n) for n in names}))
+    if len(styles) - len(excluded) < 2:
+        raise RunError(f"train.exclude_styles={config.train.exclude_styles!r} leaves fewer than 2 of the data's "
+                       f"{len(styles)} styles; training needs two")
+    return excluded
 
 
 def training_windows(config: ml_collections.ConfigDict, ds: MotionDataset) -> np.ndarray:
@@ -57,7 +61,7 @@ def write(workdir: pathlib.Path, config: ml_collections.ConfigDict, ds: MotionDa
         "train_files": ds.train_files, "val_files": ds.val_files,
         "train_windows": int(len(ds.train_indices)), "val_windows": int(len(ds.val_indices)),
         "synthetic": ds.spec.dataset == "synthetic",
-        "action_frames": action_frames(ds),
+        "action_frames": action_frames(ds, training_windows(config, ds)),
     }
     if ds.spec.joint_map:
         info["joint_map"] = retarget.load_map(ds.spec.joint_map)
@@ -67,10 +71,10 @@ def write(workdir: pathlib.Path, config: ml_collections.ConfigDict, ds: MotionDa
     bvh.write(workdir / "skeleton.bvh", skeleton_template(ds))
 
 
-def action_frames(ds: MotionDataset) -> dict[str, int]:
-    """Per action with training windows, their median valid frames: the generator's frames past it are
-    never fitted (Xia's punches: 20-25 of 32 frames)."""
-    train = np.asarray(ds.train_indices)
+def action_frames(ds: MotionDataset, train: np.ndarray | None = None) -> dict[str, int]:
+    """Per action with training windows (`train`, default the split's), their median valid frames: the generator's
+    frames past it are never fitted (Xia's punches: 20-25 of 32 frames)."""
+    train = np.asarray(ds.train_indices if train is None else train)
     actions, lengths = np.asarray(ds.action)[train], np.asarray(ds.lengths)[train]
     return {name: int(np.median(lengths[actions == a])) for a, name in enumerate(ds.actions)
             if (actions == a).any()}
