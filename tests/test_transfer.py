@@ -515,7 +515,7 @@ def test_a_style_left_out_of_training_is_never_drawn_refused_by_name_and_fitted_
     from tiny import tiny_config
     config = tiny_config(tiny_cache, **{"train.num_steps": 2, "train.exclude_styles": "old, proud",
                                         "model.style_pool": "prototype", "loss.style_class": 1.0,
-                                        "model.latent_prior": "fitted"})
+                                        "train.generator": False})
     ds = data.load(data.DataSpec.from_config(config), tiny_cache)
     drawn = training_windows(config, ds)
     left_out = [ds.styles.index("old"), ds.styles.index("proud")]
