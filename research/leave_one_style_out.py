@@ -52,9 +52,9 @@ def style_pairs(ds, style: int, replications: int, contents: int) -> tuple[np.nd
 def style_judges(ds) -> dict[int, independent.HandJudge]:
     """Per action, a nearest-class-mean judge of style on hand-made features, fitted on the real training windows of
     every style (shares nothing with the model or the evaluators)."""
-    judges = {}
-    for a in np.unique(ds.action[ds.train_indices]):
-        rows = ds.train_indices[ds.action[ds.train_indices] == a]
+    train, judges = ds.train_indices, {}
+    for a in np.unique(ds.action[train]):
+        rows = train[ds.action[train] == a]
         judges[int(a)] = independent.HandJudge(ds.windows[rows], ds.mask[rows], ds.style[rows])
     return judges
 
@@ -85,9 +85,8 @@ def read_row(ctx: protocol.Context, content: np.ndarray, ref: np.ndarray, style:
 def code_row(ctx: protocol.Context, content: np.ndarray, code: np.ndarray, style: int, judges) -> dict[str, float]:
     """One code [J, D] for every pair."""
     cf = ctx.content_features(content)
-    codes = np.broadcast_to(code, (len(content),) + code.shape).astype(np.float32)
-    out = batching.over_batches(ctx.run.inject_features, cf, np.ascontiguousarray(codes), ctx.ds.mask[content],
-                                size=batching.BATCH)
+    codes = np.broadcast_to(code, (len(content),) + code.shape).astype(np.float32)  # a contiguous copy
+    out = batching.over_batches(ctx.run.inject_features, cf, codes, ctx.ds.mask[content], size=batching.BATCH)
     return scores(ctx, content, out, style, judges)
 
 
@@ -100,23 +99,21 @@ def adapted(run: inference.Run, ds, style: int, data_dir: pathlib.Path, restyled
                          f"{time.perf_counter() - start:.0f} s")
 
 
-def style_table(name: str, args, cfg) -> dict[str, dict[str, float]]:
-    seen = inference.load_run(args.seen)
-    ds = inference.load_dataset(seen, data_dir=args.data_dir)
+def style_table(name: str, seen: protocol.Context, judges, args, cfg) -> dict[str, dict[str, float]]:
+    """The rows of one left-out style; `seen`: the context of the run trained with every style."""
+    ds = seen.ds
     s = ds.styles.index(name)
     content, ref = style_pairs(ds, s, int(cfg.replications), int(cfg.transfer_contents))
     data_dir = pathlib.Path(args.data_dir or ds.spec.data_dir)
-    rows, notes, judges = {}, {}, style_judges(ds)
-    runs = {"seen": seen, "left_out": inference.load_run(args.left_out.format(style=name))}
+    rows, notes = {}, {}
+    contexts = {"seen": seen, "left_out": _context(args.left_out.format(style=name), ds, args, cfg)}
     if args.paper:
-        runs["paper"] = inference.load_run(args.paper.format(style=name))
-    for label, run in runs.items():
-        if inference.load_dataset(run, data_dir=args.data_dir).key != ds.key:
-            raise SystemExit(f"{run.workdir}: trained on other data or another split than {args.seen}")
-        ctx = common.evaluation_context(run, ds, cfg, args.evaluators)
+        contexts["paper"] = _context(args.paper.format(style=name), ds, args, cfg)
+    fits = ((False, "own windows"), (True, "own and restyled windows"))
+    for label, ctx in contexts.items():
         rows[f"{label}, reference read"] = read_row(ctx, content, ref, s, judges)
-        for restyled, how in ((False, "own windows"), (True, "own and restyled windows"))[:2 * (label != "paper")]:
-            code, notes[f"{label}, {how}"] = adapted(run, ds, s, data_dir, restyled)
+        for restyled, how in () if label == "paper" else fits:
+            code, notes[f"{label}, {how}"] = adapted(ctx.run, ds, s, data_dir, restyled)
             rows[f"{label}, adapted ({how})"] = code_row(ctx, content, code, s, judges)
         if label == "seen":
             rows["content unchanged"] = scores(ctx, content, ctx.motion(content), s, judges)
@@ -128,6 +125,14 @@ def style_table(name: str, args, cfg) -> dict[str, dict[str, float]]:
     for row, v in rows.items():
         print(f"| {row} | {v['sra']:.2f} | {v['cra']:.2f} | {v['judge']:.2f} |")
     return rows
+
+
+def _context(workdir: str, ds, args, cfg) -> protocol.Context:
+    """The evaluation context of a run on `ds` (the seen run's data and split; SystemExit if it was trained on others)."""
+    run = inference.load_run(workdir)
+    if inference.load_dataset(run, data_dir=args.data_dir).key != ds.key:
+        raise SystemExit(f"{run.workdir}: trained on other data or another split than {args.seen}")
+    return common.evaluation_context(run, ds, cfg, args.evaluators)
 
 
 def main() -> None:
@@ -142,7 +147,10 @@ def main() -> None:
     args = p.parse_args()
     cfg = eval_config()
     cfg.replications = args.replications
-    tables = {name: style_table(name, args, cfg) for name in args.styles.split(",")}
+    seen = inference.load_run(args.seen)
+    ds = inference.load_dataset(seen, data_dir=args.data_dir)
+    context, judges = common.evaluation_context(seen, ds, cfg, args.evaluators), style_judges(ds)
+    tables = {name: style_table(name, context, judges, args, cfg) for name in args.styles.split(",")}
     print(f"\n### mean over {len(tables)} left-out styles (one training per style and row)\n")
     print("| row | SRA on the style % | CRA % | hand judge names the style % |\n|---|---|---|---|")
     for row in next(iter(tables.values())):
