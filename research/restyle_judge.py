@@ -114,9 +114,13 @@ def judge_run(ckpt: str, data: pathlib.Path, judge: Judge | None, strength: floa
             target = run.styles.index(style)
             counts["total"] += 1
             counts["real total"] += "real" in verdicts
+            counts["by action", files[name].action, "total"] += 1
             for who, got in verdicts.items():
                 counts[who, "action"] += got["action"] == action
                 counts[who, "both"] += got["action"] == action and got["style per action"] == target
+                for kind in ("action", "style per action"):
+                    hit = got["action"] == action if kind == "action" else got[kind] == target
+                    counts["by action", files[name].action, who, kind] += hit
                 for kind in STYLE_JUDGES:
                     counts[who, kind] += got[kind] == target
                     if "real" in verdicts and who == "result":
@@ -143,6 +147,21 @@ def _print_summary(judge: Judge, summary: list) -> None:
     print("results given the style of the real take (style / per action): " + ", ".join(
         f"{name} {counts['agrees', 'style']} / {counts['agrees', 'style per action']} of {counts['real total']}"
         for name, counts in summary))
+    _print_by_action(summary)
+
+
+def _print_by_action(summary: list) -> None:
+    """Per content action: the results called the reference's style (per-action judge) and the content's action."""
+    actions = sorted({key[1] for _, counts in summary for key in counts if key[0] == "by action"})
+    print("by content action (style per action / action kept, of the results):")
+    print(f"{'run':36s} " + " ".join(f"{a:>14s}" for a in actions))
+    for name, counts in summary:
+        cells = []
+        for a in actions:
+            n = counts["by action", a, "total"]
+            cells.append(f"{counts['by action', a, 'result', 'style per action']}/"
+                         f"{counts['by action', a, 'result', 'action']} of {n}")
+        print(f"{name:36s} " + " ".join(f"{c:>14s}" for c in cells))
 
 
 def main():

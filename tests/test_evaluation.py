@@ -865,6 +865,51 @@ def test_table_1_reads_training_windows_and_held_out_validation_windows_in_disjo
         assert sorted(row) == ["accuracy", "diversity", "fid", "kid", "multimodality", "sra"]
 
 
+def test_table_2_by_content_action_adds_up_to_the_confusion_matrix_and_pools_over_runs(evaluated, tiny_run):
+    results, _ = evaluated
+    by_action, confusion = results["transfer_by_action"], np.asarray(results["confusion"]["cra"])
+    workdir, cache = tiny_run
+    ds = inference.load_dataset(inference.load_run(workdir), str(cache))
+    drawn = np.unique(np.concatenate([protocol.transfer_pairs(ds, np.random.default_rng(1000 + r), 16)[0]
+                                      for r in range(results["replications"])]))  # the replications' contents
+    assert list(by_action) == [a for k, a in enumerate(ds.actions) if (ds.action[drawn] == k).any()]
+    for name, entry in by_action.items():
+        a = ds.actions.index(name)
+        # the pairs of a content action and the model row's action hits: the CRA confusion matrix's row
+        assert entry["pairs"] == confusion[a].sum() == entry["model"]["pairs"]
+        assert entry["model"]["cra"] == confusion[a, a]
+        assert entry["no_transfer"]["pairs"] == entry["pairs"]
+        assert len(entry["windows"]) == int((ds.action[drawn] == a).sum())
+    style_confusion = np.asarray(results["confusion"]["sra"])
+    assert sum(e["model"]["sra"] for e in by_action.values()) == np.trace(style_confusion)
+    pooled = report.group_results([("a", results), ("b", results)])
+    for name, entry in pooled["transfer_by_action"].items():
+        assert entry["pairs"] == 2 * by_action[name]["pairs"] and entry["windows"] == by_action[name]["windows"]
+        assert entry["model"]["sra"] == 2 * by_action[name]["model"]["sra"]
+    table = report.tables(pooled)
+    assert "Table 2 by content action" in table and "pooled (hits over pairs)" in table
+
+
+def test_extra_strength_rows_equal_the_protocol_run_at_that_strength(evaluated, tiny_run):
+    workdir, cache = tiny_run
+    _, folder = evaluated
+    ctx = _tiny_context(workdir, cache, folder)
+    ctx.cfg.extra_strengths = "1.5"
+    rows, preds = protocol.transfer_replication(ctx, 0)
+    assert "model_x1.5" in rows and "model_x1.5" in preds["rows"]
+    alone = _tiny_context(workdir, cache, folder)
+    alone.cfg.strength = 1.5
+    want, _ = protocol.transfer_replication(alone, 0)
+    assert rows["model_x1.5"]["sra"] == want["model"]["sra"] and rows["model_x1.5"]["cra"] == want["model"]["cra"]
+    assert rows["model"] != want["model"]
+    assert "Ours, strength 1.5 (not the paper's)" in report.tables({"replications": 1, "transfer": {
+        k: {m: {"mean": v, "ci95": 0.0, "n": 1} for m, v in r.items() if isinstance(v, float)} for k, r in rows.items()}})
+    for bad, why in (("1.5,x", "give a number"), ("1,2", "names a strength twice")):
+        ctx.cfg.extra_strengths = bad
+        with pytest.raises(ValueError, match=f"eval config extra_strengths={bad!r}.*{why}"):
+            protocol.extra_strengths(ctx.cfg)
+
+
 def test_table_2s_real_distance_is_one_half_of_the_contents_against_the_other(evaluated, tiny_run):
     workdir, cache = tiny_run
     _, folder = evaluated
@@ -904,7 +949,7 @@ def test_a_metrics_json_of_another_protocol_version_is_computed_again(evaluated,
 def test_the_default_strength_and_weights_keep_the_settings_key_of_earlier_metrics():
     cfg = eval_config_lib.eval_config()
     before = json.loads(cfg.to_json_best_effort())
-    del before["strength"], before["weights"]  # the settings as they were before these existed
+    del before["strength"], before["weights"], before["extra_strengths"]  # the settings before these existed
     assert runner.eval_settings_key(cfg) == cache_lib.key_of(before)
     cfg.strength = 1.25
     assert runner.eval_settings_key(cfg) != cache_lib.key_of(before)

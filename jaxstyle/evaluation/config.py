@@ -14,6 +14,7 @@ def eval_config() -> ml_collections.ConfigDict:
     c.multimodality_pairs = 20    # Action2Motion's S_l, per action
     c.transfer_contents = 256     # validation content windows per replication (each x every style)
     c.strength = 1.0              # transfer strength (transfer.stylize's): 1 is the paper's protocol
+    c.extra_strengths = ""        # Table 2's extra rows at other strengths, comma-separated (e.g. "1.25,1.5"): ours
     c.weights = "average"         # a run's running average of its weights (train.ema) where it kept one; "last": the step's own
     c.examples = 4                # stylized motions drawn in the report
     c.independent_samples = 32    # generated motions per action for the independent check (protocol.independent_check)

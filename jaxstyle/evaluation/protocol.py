@@ -43,8 +43,9 @@ from jaxstyle.inference import Run, check_strength, strengthened
 
 # The protocol's version, in metrics.json: a metrics.json of another version is computed again, not reused.
 # 2: Table 1 read on training and held-out validation windows, GT1 and GT2 disjoint; KID; Table 2's real distance
-# between two halves of the contents; the foot-skate ratio. 3: the independent check of generation.
-VERSION = 3
+# between two halves of the contents; the foot-skate ratio. 3: the independent check of generation. 4: Table 2 by
+# content action (``action_tally``).
+VERSION = 4
 
 # The no-transfer row's KID: its results are the contents themselves, and the unbiased estimate of one sample
 # against itself is no distance (the cross term holds every k(x, x)); the real row gives the floor.
@@ -125,14 +126,15 @@ def _by_label(labels: np.ndarray, indices: np.ndarray) -> dict[int, np.ndarray]:
 
 
 def stylize_pairs(ctx: Context, content_idx: np.ndarray, ref_idx: np.ndarray, named: bool = False,
-             size: int | None = None) -> np.ndarray:
+                  size: int | None = None, at: float | None = None) -> np.ndarray:
     """Stylized windows of (content window, reference window) pairs.
 
     Each distinct content window goes through the content extractor and each distinct reference through the style
     extractor once per evaluation (kept by ``Context.per_window``; every content meets every style, and the
     replications draw the same windows again); only the injector runs per pair. `named`: the run's learned code of
     each reference's style label instead of the reference's own code (``Run.codes_per_style``). `size`: the
-    injector's batch (``batching.over_batches``).
+    injector's batch (``batching.over_batches``). `at`: the transfer strength (the evaluation's, ``strength``,
+    when None).
     """
     run, ds = ctx.run, ctx.ds
     contents, c_of = np.unique(content_idx, return_inverse=True)
@@ -140,7 +142,7 @@ def stylize_pairs(ctx: Context, content_idx: np.ndarray, ref_idx: np.ndarray, na
     over = batching.over_batches
     code = run.style_code(None, labels=ds.style[refs]) if named else ctx.style_codes(refs)
     cf = ctx.content_features(contents)
-    a = strength(ctx.cfg)
+    a = strength(ctx.cfg) if at is None else at
     if a == 1.0:
         return over(lambda c, r, m: run.inject_features(cf[c], code[r], m), c_of, r_of, ds.mask[content_idx],
                     size=size)
@@ -155,6 +157,25 @@ def strength(cfg) -> float:
         return check_strength(cfg.get("strength", 1.0))
     except ValueError as e:
         raise ValueError(f"eval config {e}") from None
+
+
+def extra_strengths(cfg) -> tuple[float, ...]:
+    """The transfer strengths of Table 2's extra rows (eval config `extra_strengths`, comma-separated; none when
+    unset): ours, beside the protocol's row at `strength`."""
+    text = str(cfg.get("extra_strengths", "") or "")
+    try:
+        values = tuple(check_strength(v.strip()) for v in text.split(",") if v.strip())
+    except ValueError as e:
+        raise ValueError(f"eval config extra_strengths={text!r}: {e}") from None
+    if len(set(values)) < len(values) or strength(cfg) in values:
+        raise ValueError(f"eval config extra_strengths={text!r}: names a strength twice (the protocol's own is "
+                         f"{strength(cfg):g})")
+    return values
+
+
+def strength_row(at: float) -> str:
+    """The Table 2 row key of an extra strength."""
+    return f"model_x{at:g}"
 
 
 def generation_sample_count(ds: MotionDataset, cfg, pool: np.ndarray | None = None) -> int:
@@ -292,8 +313,10 @@ def has_named_row(run) -> bool:
     return run.codes_per_style and not run.label_conditioned and len(run.trained_styles) == len(run.styles)
 
 
-def transfer_replication(ctx: Context, r: int) -> tuple[dict[str, dict[str, float]], dict[str, np.ndarray]]:
-    """One replication of Table 2, and the predictions (for the confusion matrices)."""
+def transfer_replication(ctx: Context, r: int) -> tuple[dict[str, dict[str, float]], dict[str, Any]]:
+    """One replication of Table 2, and its pairs and predictions (the confusion matrices, ``action_tally``):
+    {"content", "target", "cra_true", "cra_pred", "sra_true", "sra_pred" (row "model"), "rows": {row: (action
+    predictions, style predictions)}}."""
     ds = ctx.ds
     rng = np.random.default_rng(1000 + r)
     key = jax.random.key(1000 + r)
@@ -302,10 +325,13 @@ def transfer_replication(ctx: Context, r: int) -> tuple[dict[str, dict[str, floa
     f_real, lg_real_act = ctx.predict_windows("stgcn_action", unique, key)
     _, lg_real_sty = ctx.predict_windows("stgcn_style", unique, key)
     same = np.searchsorted(unique, content)  # doing nothing: each content as it is
-    model, lg_act, lg_sty = _transfer_scores(ctx, content, ref, target, key, f_real)
-    rows = {"model": model}
+    rows, predicted = {}, {"no_transfer": (lg_real_act[same].argmax(-1), lg_real_sty[same].argmax(-1))}
+    variants = [("model", False, None)] + [(strength_row(a), False, a) for a in extra_strengths(ctx.cfg)]
     if has_named_row(ctx.run):  # ours: the style named, not read from the reference
-        rows["named"], _, _ = _transfer_scores(ctx, content, ref, target, key, f_real, named=True)
+        variants.append(("named", True, None))
+    for row, named, at in variants:
+        rows[row], lg_act, lg_sty = _transfer_scores(ctx, content, ref, target, key, f_real, named, at)
+        predicted[row] = (lg_act.argmax(-1), lg_sty.argmax(-1))
     half = rng.permutation(len(unique))  # the real row's distance: one half of the contents against the other
     first, second = f_real[half[:len(half) // 2]], f_real[half[len(half) // 2:2 * (len(half) // 2)]]
     skate = window_skating_ratios(ctx, unique)
@@ -318,9 +344,44 @@ def transfer_replication(ctx: Context, r: int) -> tuple[dict[str, dict[str, floa
                 "fmd": metrics.frechet_or_unavailable(f_real, f_real[same]), "kid": SELF_KID,
                 "skate_ratio": float(skate[same].mean())}
     references = {"skate_ratio": float(window_skating_ratios(ctx, ref).mean())}
-    preds = {"cra_true": ds.action[content], "cra_pred": lg_act.argmax(-1),
-             "sra_true": target, "sra_pred": lg_sty.argmax(-1)}
+    preds = {"content": content, "target": target, "rows": predicted,
+             "cra_true": ds.action[content], "cra_pred": predicted["model"][0],
+             "sra_true": target, "sra_pred": predicted["model"][1]}
     return {**rows, "real": real, "no_transfer": identity, "references": references}, preds
+
+
+def action_tally(ds: MotionDataset, preds: dict[str, Any]) -> dict[str, dict[str, Any]]:
+    """Table 2 by content action, as counts that add up over replications and runs (``merge_tallies``): per
+    action, the pairs, the content windows ('clip@start'), and each row's CRA and SRA hits."""
+    content, target = preds["content"], preds["target"]
+    actions = ds.action[content]
+    out = {}
+    for a in np.unique(actions).tolist():
+        sel = actions == a
+        windows = {f"{ds.clip_names[ds.window_clip[w]]}@{int(ds.window_start[w])}" for w in content[sel].tolist()}
+        entry: dict[str, Any] = {"pairs": int(sel.sum()), "windows": sorted(windows)}
+        for row, (act, sty) in preds["rows"].items():
+            entry[row] = {"cra": int((act[sel] == a).sum()), "sra": int((sty[sel] == target[sel]).sum())}
+        out[ds.actions[a]] = entry
+    return out
+
+
+def merge_tallies(tallies: list[dict[str, dict[str, Any]]], actions: list[str]) -> dict[str, dict[str, Any]]:
+    """The sum of ``action_tally`` counts (pairs and hits added, windows joined), in the order of `actions`: over the
+    replications of a run, or over the runs of a group (of other validation splits: pooled)."""
+    out: dict[str, dict[str, Any]] = {}
+    for tally in tallies:
+        for action, entry in tally.items():
+            total = out.setdefault(action, {"pairs": 0, "windows": []})
+            total["pairs"] += entry["pairs"]
+            total["windows"] = sorted(set(total["windows"]) | set(entry["windows"]))
+            for row, hits in entry.items():
+                if isinstance(hits, dict):
+                    got = total.setdefault(row, {"cra": 0, "sra": 0, "pairs": 0})
+                    got["cra"] += hits["cra"]
+                    got["sra"] += hits["sra"]
+                    got["pairs"] += hits.get("pairs", entry["pairs"])
+    return {a: out[a] for a in actions if a in out}
 
 
 def window_skating_ratios(ctx: Context, indices: np.ndarray) -> np.ndarray:
@@ -331,18 +392,19 @@ def window_skating_ratios(ctx: Context, indices: np.ndarray) -> np.ndarray:
 
 
 def _transfer_scores(ctx: Context, content: np.ndarray, ref: np.ndarray, target: np.ndarray, key: jax.Array,
-                     f_real: np.ndarray, named: bool = False) -> tuple[dict[str, float], np.ndarray, np.ndarray]:
-    """CRA, SRA and FMD of the (content, reference) pairs' results, meant to be in styles `target`,
-    and the action and style evaluators' logits."""
-    f_out, lg_act, lg_sty, skate = _pair_predictions(ctx, content, ref, key, named)
+                     f_real: np.ndarray, named: bool = False,
+                     at: float | None = None) -> tuple[dict[str, float], np.ndarray, np.ndarray]:
+    """CRA, SRA and FMD of the (content, reference) pairs' results at strength `at` (the evaluation's when None),
+    meant to be in styles `target`, and the action and style evaluators' logits."""
+    f_out, lg_act, lg_sty, skate = _pair_predictions(ctx, content, ref, key, named, at)
     scores = {"cra": metrics.accuracy(lg_act, ctx.ds.action[content]), "sra": metrics.accuracy(lg_sty, target),
               "fmd": metrics.frechet_or_unavailable(f_real, f_out), "kid": metrics.kid(f_real, f_out),
               "skate_ratio": float(skate.mean())}
     return scores, lg_act, lg_sty
 
 
-def _pair_predictions(ctx: Context, content: np.ndarray, ref: np.ndarray, key: jax.Array,
-                      named: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def _pair_predictions(ctx: Context, content: np.ndarray, ref: np.ndarray, key: jax.Array, named: bool,
+                      at: float | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The action ST-GCN's features and logits, the style ST-GCN's logits and the GMD foot-skate ratio
     (``contacts.skating_ratio``) of each pair's result.
 
@@ -356,14 +418,15 @@ def _pair_predictions(ctx: Context, content: np.ndarray, ref: np.ndarray, key: j
 
     def compute(pairs: np.ndarray) -> tuple[np.ndarray, ...]:
         c, r = np.divmod(pairs, n)
-        out = stylize_pairs(ctx, c, r, named, size=batching.BATCH)
+        out = stylize_pairs(ctx, c, r, named, size=batching.BATCH, at=at)
         lengths = ctx.ds.lengths[c]
         f_act, lg_act = ctx.predict("stgcn_action", out, lengths, key, batching.BATCH)
         _, lg_sty = ctx.predict("stgcn_style", out, lengths, key, batching.BATCH)
         skate = contacts.skating_ratio(ctx.run.denormalize(out), ctx.ds.spec.fps, ctx.ds.height, lengths)
         return f_act, lg_act, lg_sty, skate
 
-    return ctx.per_window("pairs_named" if named else "pairs", content.astype(np.int64) * n + ref, compute)
+    name = ("pairs_named" if named else "pairs") + ("" if at is None else f"@{at:g}")
+    return ctx.per_window(name, content.astype(np.int64) * n + ref, compute)
 
 
 def ground_truth_replication(ctx: Context, r: int) -> dict[str, float] | None:

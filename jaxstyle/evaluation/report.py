@@ -76,6 +76,18 @@ def _samples(results: dict[str, Any]) -> str:
     return f"{results['replications']} replications, {INTERVAL}"
 
 
+def transfer_rows(tr: dict[str, Any]) -> list[tuple[str, str]]:
+    """Table 2's (row key, title) present in `tr`, the extra strengths' rows (``protocol.strength_row``) after Ours."""
+    extra = sorted((k for k in tr if k.startswith("model_x")), key=lambda k: float(k[len("model_x"):]))
+    rows = []
+    for key, title in TRANSFER_ROWS:
+        if key in tr:
+            rows.append((key, title))
+        if key == "model":
+            rows += [(k, f"Ours, strength {k[len('model_x'):]} (not the paper's)") for k in extra]
+    return rows
+
+
 def tables(results: dict[str, Any], markdown: bool = False) -> str:
     """Table 1 (generation), Table 2 (style transfer) and, on synthetic data, the ground-truth error; of one run's
     results or of a group's (``group_results``)."""
@@ -93,11 +105,13 @@ def tables(results: dict[str, Any], markdown: bool = False) -> str:
     if tr:
         strength = results.get("strength", 1.0)
         at = "" if strength == 1.0 else f", transfer strength {strength:g}"
-        rows = [(title, tr[key]) for key, title in TRANSFER_ROWS if key in tr]
+        rows = [(title, tr[key]) for key, title in transfer_rows(tr)]
         out.append(_table(f"Table 2 - style transfer on the validation split{tag} ({_samples(results)}{at})",
                           TRANSFER_COLUMNS, rows, markdown, per_run))
         if "named" in tr:
             out.append(NAMED_NOTE)
+        if results.get("transfer_by_action"):
+            out.append(by_action_table(results, markdown))
     gt = results.get("ground_truth")
     if gt:
         out.append(_ground_truth_table(results, gt, markdown, per_run))
@@ -111,6 +125,43 @@ INDEPENDENT_NOTE = ("A hand-feature nearest-class-mean judge fitted on the real 
                     "training windows / the generated motions, in body heights: lift = the lowest joint over the "
                     "window's lowest point, skate = a planted foot's speed (/s), bounce = the root height's SD, "
                     "speed = the root's (/s).")
+
+
+BY_ACTION_NOTE = ("CRA and SRA % of the pairs whose content is of the action, pooled (hits over pairs) over the "
+                  "replications{runs}; 'contents': the distinct content windows and clips behind them (a clip's "
+                  "windows overlap, so clips count the independent samples); [the runs' own SRA].")
+
+
+def by_action_table(results: dict[str, Any], markdown: bool = False) -> str:
+    """Table 2 by content action (``protocol.action_tally``): each row's CRA and SRA per action, with the counts."""
+    pooled, per_run = results["transfer_by_action"], results.get("transfer_by_action_runs")
+    order = [k for k, _ in transfer_rows(results.get("transfer") or {}) if k not in ("real", "references")]
+    rows = [k for k in order if any(k in e for e in pooled.values())]
+    short = {"no_transfer": "no transfer", "model": "Ours", "named": "style named"}
+    header = ["content action", "contents: windows (clips)", "pairs"] + [
+        short.get(k, f"strength {k[len('model_x'):]}") + ": CRA / SRA %" for k in rows]
+
+    def pct(hits, n):
+        return f"{100 * hits / n:.1f}" if n else "n/a"
+
+    def cell_of(entry, row, runs):
+        got = entry.get(row)
+        if not got:
+            return "-"
+        text = f"{pct(got['cra'], got['pairs'])} / {pct(got['sra'], got['pairs'])}"
+        if runs:
+            own = [r.get(row) for r in runs]
+            text += " [" + " / ".join("-" if o is None else pct(o["sra"], o["pairs"]) for o in own) + "]"
+        return text
+
+    body = []
+    for action, entry in pooled.items():
+        runs = [r.get(action) or {} for r in per_run] if per_run else None
+        clips = {w.split("@")[0] for w in entry["windows"]}
+        body.append([action, f"{len(entry['windows'])} ({len(clips)})", str(entry["pairs"])]
+                    + [cell_of(entry, k, runs) for k in rows])
+    note = BY_ACTION_NOTE.format(runs=f" and the {len(per_run)} runs (their validation splits)" if per_run else "")
+    return _grid("Table 2 by content action", header, body, markdown, note)
 
 
 def independent_table(check: dict[str, Any], markdown: bool = False) -> str:
@@ -182,6 +233,12 @@ def group_results(runs: list[tuple[str, dict]]) -> dict[str, Any]:
             keys = sorted({key for block in blocks for key in block.get(row) or {}})
             grouped[row] = {key: run_means(runs, section, row, key) for key in keys}
         out[section] = grouped or None
+    tallies = [res.get("transfer_by_action") for _, res in runs]
+    if all(tallies):
+        from jaxstyle.evaluation.protocol import merge_tallies
+        actions = first.get("actions") or list(dict.fromkeys(a for t in tallies for a in t))
+        out["transfer_by_action"] = merge_tallies(tallies, actions)
+        out["transfer_by_action_runs"] = tallies
     keys = sorted({key for _, res in runs for key in res.get("ground_truth") or {}})
     out["ground_truth"] = {key: run_means(runs, "ground_truth", None, key) for key in keys} or None
     return out

@@ -38,7 +38,7 @@ def _collect(per_rep: list[dict[str, dict[str, float]]]) -> dict[str, dict[str, 
 
 def eval_settings_key(cfg) -> str:
     settings = json.loads(cfg.to_json_best_effort())
-    for name, default in (("strength", 1.0), ("weights", "average")):
+    for name, default in (("strength", 1.0), ("weights", "average"), ("extra_strengths", "")):
         if settings.get(name) == default:  # the default keeps the key it had before the setting existed
             del settings[name]
     return cache.key_of(settings)
@@ -61,7 +61,7 @@ def evaluate(ckpt: str | pathlib.Path, cfg, cache_dir: str | None = None, data_d
     """Runs the protocol on a checkpoint directory (`run`: the run already loaded from it with cfg.weights);
     returns (and writes) the results."""
     quiet_libraries()
-    protocol.strength(cfg)  # a bad setting ends here, before any evaluator is trained
+    protocol.extra_strengths(cfg)  # a bad setting ends here, before any evaluator is trained
     ckpt = pathlib.Path(ckpt)
     start = time.perf_counter()
     if run is None:
@@ -76,7 +76,7 @@ def evaluate(ckpt: str | pathlib.Path, cfg, cache_dir: str | None = None, data_d
     ctx = protocol.Context(run, ds, evs, cfg)
     n = int(cfg.replications)
     t1 = time.perf_counter()
-    gen_reps, tr_reps, gt_reps, confusion = _replications(ctx, n, progress)
+    gen_reps, tr_reps, gt_reps, confusion, by_action = _replications(ctx, n, progress)
     results: dict[str, Any] = {
         "checkpoint": str(ckpt), "step": run.step, "weights": run.weights, "dataset": ds.spec.dataset, "dataset_key": ds.key,
         "synthetic": ds.spec.dataset == "synthetic", "replications": n, "height": ds.height,
@@ -93,6 +93,7 @@ def evaluate(ckpt: str | pathlib.Path, cfg, cache_dir: str | None = None, data_d
         "stgcn_width": evaluators_lib.stgcn_width(cfg),
         "generation": _collect(gen_reps) if gen_reps else None,
         "transfer": _collect(tr_reps) if tr_reps else None,
+        "transfer_by_action": by_action,
         "ground_truth": _summaries(gt_reps) if gt_reps else None,
         "independent": protocol.independent_check(ctx) if run.has("generator") else None,
         "confusion": {k: v.tolist() for k, v in confusion.items()} if tr_reps else None,
@@ -105,9 +106,10 @@ def evaluate(ckpt: str | pathlib.Path, cfg, cache_dir: str | None = None, data_d
 
 
 def _replications(ctx: protocol.Context, n: int, progress: bool):
-    """The per-replication values of generation, transfer and ground truth, and the summed confusion."""
+    """The per-replication values of generation, transfer and ground truth, the summed confusion and the transfer
+    tallies by content action (``protocol.action_tally``, summed; None without a stylizer)."""
     ds, run = ctx.ds, ctx.run
-    gen_reps, tr_reps, gt_reps = [], [], []
+    gen_reps, tr_reps, gt_reps, tallies = [], [], [], []
     confusion = {"cra": np.zeros((len(ds.actions),) * 2, np.int64), "sra": np.zeros((len(ds.styles),) * 2, np.int64)}
     bar = Progress(n, progress, desc="replications", unit="replication")
     for r in range(n):
@@ -118,6 +120,7 @@ def _replications(ctx: protocol.Context, n: int, progress: bool):
             tr_reps.append(values)
             confusion["cra"] += metrics.confusion(preds["cra_pred"], preds["cra_true"], len(ds.actions))
             confusion["sra"] += metrics.confusion(preds["sra_pred"], preds["sra_true"], len(ds.styles))
+            tallies.append(protocol.action_tally(ds, preds))
             gt = protocol.ground_truth_replication(ctx, r)
             if gt is not None:
                 gt_reps.append(gt)
@@ -125,7 +128,7 @@ def _replications(ctx: protocol.Context, n: int, progress: bool):
         if not bar.shown:
             logging.info("replication %d/%d done", r + 1, n)
     bar.close()
-    return gen_reps, tr_reps, gt_reps, confusion
+    return gen_reps, tr_reps, gt_reps, confusion, protocol.merge_tallies(tallies, list(ds.actions)) if tallies else None
 
 
 def write_outputs(results: dict[str, Any], ctx: protocol.Context) -> None:
