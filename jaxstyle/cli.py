@@ -32,6 +32,10 @@ from jaxstyle import bvh, retarget
 from jaxstyle.training.run_files import RunError
 
 LONG_CLIP_SECONDS = 30.0  # --render of a longer motion writes the viewer's page too (as --view), and says so
+# stylize's strength unless --strength says otherwise: more of the style than the paper's 1 (eval.py's protocol) at
+# about the same share of actions kept, over three training seeds and splits (RESULTS.md, "Transfer by content
+# action"); a label-conditioned run takes 1, the only strength it has
+STRENGTH = 1.25
 DESCRIPTION = "Apply a trained jaxstyle run (or the bundled model) to BVH files, and look at motions."
 
 
@@ -62,9 +66,10 @@ def _parser() -> argparse.ArgumentParser:
                    "(for a .npy of joint positions: {model joint: column})")
     s.add_argument("--content-fps", type=float, default=None,
                    help="frame rate of a .npy content (default: its sidecar JSON, else HumanML3D's 20)")
-    s.add_argument("--strength", type=float, default=1.0,
-                   help="how far to move from the content's own style (0) to the reference's (1, default); "
-                        "above 1 exaggerates the difference")
+    s.add_argument("--strength", type=float, default=None,
+                   help="how far to move from the content's own style (0) to the reference's (1, the paper's); "
+                        f"above 1 exaggerates the difference (default {STRENGTH:g}; 1 keeps the action of a "
+                        "punch or a kick more often)")
     s.add_argument("--no-plant", action="store_true",
                    help="do not hold the feet still where the content's feet are planted")
 
@@ -279,12 +284,14 @@ def _stylize(args) -> None:
         raise _UsageError(f"--out {out}: is a directory; give a file name ending in .bvh")
     steps = _ik_steps(args)
     try:
-        strength = inference.check_strength(args.strength)
+        strength = None if args.strength is None else inference.check_strength(args.strength)
     except ValueError as e:
         raise _UsageError(f"--{e}") from None
     content = _content(args)
     style = _style(args)
     run = _load_run(args, ("stylizer",))
+    if strength is None:
+        strength = 1.0 if run.label_conditioned else STRENGTH
     print(f"{_describe(run)}: {content.path} ({content.motion.num_frames} frames, "
           f"{content.fps:.0f} fps) {_in_style(run, style)}"
           + ("" if strength == 1.0 else f" at strength {strength:g}"))

@@ -292,6 +292,14 @@ def test_stylize_strength_on_the_command_line(run_dir, clips, tmp_path, cli):
     pair = transfer.load_clip(clips["neutral"]), transfer.load_clip(clips["angry"])
     expected, _ = transfer.stylize(inference.load_run(run_dir), *pair, 0.5)
     np.testing.assert_allclose(np.load(out.with_suffix(".npy")), expected, rtol=1e-5, atol=1e-5)
+    # without --strength: the command line's own default, not the paper's 1
+    from jaxstyle import cli as cli_lib
+    out = tmp_path / "s" / "default.bvh"
+    proc = cli("stylize", "--ckpt", run_dir, "--content", clips["neutral"], "--style", clips["angry"],
+               "--out", out, "--ik-steps", 5)
+    assert proc.returncode == 0 and f"at strength {cli_lib.STRENGTH:g}" in proc.stdout, proc.stderr
+    expected, _ = transfer.stylize(inference.load_run(run_dir), *pair, cli_lib.STRENGTH)
+    np.testing.assert_allclose(np.load(out.with_suffix(".npy")), expected, rtol=1e-5, atol=1e-5)
     proc = cli("stylize", "--ckpt", run_dir, "--content", clips["neutral"], "--style", clips["angry"],
                "--out", tmp_path / "bad" / "x.bvh", "--strength", -1)
     assert proc.returncode == 2 and "--strength -1.0: give a finite number >= 0" in proc.stderr, proc.stderr
@@ -475,7 +483,7 @@ def test_adapt_fits_a_style_file_that_stylize_takes_and_another_model_refuses(ru
     np.testing.assert_allclose(fitted, expected, rtol=1e-6, atol=1e-6)
     out = tmp_path / "fitted.bvh"
     proc = cli("stylize", "--ckpt", run_dir, "--content", clips["neutral"], "--style-file", style_file,
-               "--out", out, "--ik-steps", 0)
+               "--out", out, "--ik-steps", 0, "--strength", 1)
     assert proc.returncode == 0, proc.stderr
     assert "in the style 'angry-fit'" in proc.stdout
     np.testing.assert_allclose(np.load(out.with_suffix(".npy")), fitted, rtol=1e-5, atol=1e-5)

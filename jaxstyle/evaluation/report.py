@@ -129,7 +129,7 @@ INDEPENDENT_NOTE = ("A hand-feature nearest-class-mean judge fitted on the real 
 
 BY_ACTION_NOTE = ("CRA and SRA % of the pairs whose content is of the action, pooled (hits over pairs) over the "
                   "replications{runs}; 'contents': the distinct content windows and clips behind them (a clip's "
-                  "windows overlap, so clips count the independent samples); [the runs' own SRA].")
+                  "windows overlap, so clips count the independent samples){own}.")
 
 
 def by_action_table(results: dict[str, Any], markdown: bool = False) -> str:
@@ -160,7 +160,8 @@ def by_action_table(results: dict[str, Any], markdown: bool = False) -> str:
         clips = {w.split("@")[0] for w in entry["windows"]}
         body.append([action, f"{len(entry['windows'])} ({len(clips)})", str(entry["pairs"])]
                     + [cell_of(entry, k, runs) for k in rows])
-    note = BY_ACTION_NOTE.format(runs=f" and the {len(per_run)} runs (their validation splits)" if per_run else "")
+    note = BY_ACTION_NOTE.format(runs=f" and the {len(per_run)} runs (their validation splits)" if per_run else "",
+                                 own="; [the runs' own SRA]" if per_run else "")
     return _grid("Table 2 by content action", header, body, markdown, note)
 
 
