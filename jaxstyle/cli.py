@@ -32,9 +32,10 @@ from jaxstyle import bvh, retarget
 from jaxstyle.training.run_files import RunError
 
 LONG_CLIP_SECONDS = 30.0  # --render of a longer motion writes the viewer's page too (as --view), and says so
-# stylize's strength unless --strength says otherwise: more of the style than the paper's 1 (eval.py's protocol) at
-# about the same share of actions kept, over three training seeds and splits (RESULTS.md, "Transfer by content
-# action"); a label-conditioned run takes 1, the only strength it has
+# stylize's strength with a reference clip unless --strength says otherwise: more of the style than the paper's 1
+# (eval.py's protocol) at about the same share of actions kept, over three training seeds and splits (RESULTS.md,
+# "Transfer by content action"). A named style, a style file and a label-conditioned run keep 1 (not measured
+# past it; a label-conditioned run has no other strength).
 STRENGTH = 1.25
 DESCRIPTION = "Apply a trained jaxstyle run (or the bundled model) to BVH files, and look at motions."
 
@@ -68,8 +69,8 @@ def _parser() -> argparse.ArgumentParser:
                    help="frame rate of a .npy content (default: its sidecar JSON, else HumanML3D's 20)")
     s.add_argument("--strength", type=float, default=None,
                    help="how far to move from the content's own style (0) to the reference's (1, the paper's); "
-                        f"above 1 exaggerates the difference (default {STRENGTH:g}; 1 keeps the action of a "
-                        "punch or a kick more often)")
+                        f"above 1 exaggerates the difference (default {STRENGTH:g} with --style, 1 with "
+                        "--style-label or --style-file; 1 keeps the action of a punch more often)")
     s.add_argument("--no-plant", action="store_true",
                    help="do not hold the feet still where the content's feet are planted")
 
@@ -275,6 +276,12 @@ def _view(args) -> None:
     print(f"wrote {out} ({len(clips)} clip{'s' * (len(clips) > 1)}; open it in a browser)")
 
 
+def default_strength(run, style) -> float:
+    """stylize's strength without --strength: ``STRENGTH`` for a reference clip, 1 otherwise."""
+    from jaxstyle import transfer
+    return STRENGTH if isinstance(style, transfer.Clip) and not run.label_conditioned else 1.0
+
+
 def _stylize(args) -> None:
     from jaxstyle import inference, transfer
     out = pathlib.Path(args.out)
@@ -291,7 +298,7 @@ def _stylize(args) -> None:
     style = _style(args)
     run = _load_run(args, ("stylizer",))
     if strength is None:
-        strength = 1.0 if run.label_conditioned else STRENGTH
+        strength = default_strength(run, style)
     print(f"{_describe(run)}: {content.path} ({content.motion.num_frames} frames, "
           f"{content.fps:.0f} fps) {_in_style(run, style)}"
           + ("" if strength == 1.0 else f" at strength {strength:g}"))

@@ -756,9 +756,9 @@ def test_each_transfer_pair_is_stylized_and_scored_once_per_evaluation(evaluated
     run, ds = ctx.run, ctx.ds
     stylize, stylized = protocol.stylize_pairs, []
 
-    def counted(ctx, content, ref, named=False, size=None):
+    def counted(ctx, content, ref, named=False, size=None, at=None):
         stylized.append(len(content))
-        return stylize(ctx, content, ref, named, size)
+        return stylize(ctx, content, ref, named, size, at)
 
     monkeypatch.setattr(protocol, "stylize_pairs", counted)
     key = jax.random.key(0)
@@ -890,6 +890,24 @@ def test_table_2_by_content_action_adds_up_to_the_confusion_matrix_and_pools_ove
     assert "Table 2 by content action" in table and "pooled (hits over pairs)" in table
 
 
+def test_tallies_of_runs_on_other_splits_pool_their_hits_and_join_their_windows():
+    # two runs: other validation windows, and a row ("named") only one of them has
+    a = {"punch": {"pairs": 4, "windows": ["p1@0"], "model": {"cra": 3, "sra": 1}, "named": {"cra": 4, "sra": 2}}}
+    b = {"punch": {"pairs": 6, "windows": ["p2@0", "p1@0"], "model": {"cra": 2, "sra": 6}},
+         "walk": {"pairs": 2, "windows": ["w@4"], "model": {"cra": 2, "sra": 0}}}
+    pooled = protocol.merge_tallies([a, b], ["walk", "punch"])
+    assert list(pooled) == ["walk", "punch"]
+    assert pooled["punch"] == {"pairs": 10, "windows": ["p1@0", "p2@0"], "model": {"cra": 5, "sra": 7, "pairs": 10},
+                               "named": {"cra": 4, "sra": 2, "pairs": 4}}
+    assert list(protocol.merge_tallies([b], ["punch"])) == ["punch", "walk"]  # an action not named is kept, last
+    table = report.by_action_table({"transfer": {"model": {}, "named": {}}, "transfer_by_action": pooled,
+                                    "transfer_by_action_runs": [protocol.merge_tallies([t], ["punch"]) for t in (a, b)]})
+    punch = next(line for line in table.splitlines() if line.startswith("punch"))
+    # 2 windows of 2 clips; Ours 5/10 and 7/10 pooled, the runs' own SRA 1/4 and 6/6; named 4/4, 2/4, one run
+    assert punch.split()[1:4] == ["2", "(2)", "10"]
+    assert "50.0 / 70.0 [25.0 / 100.0]" in punch and "100.0 / 50.0 [50.0 / -]" in punch
+
+
 def test_extra_strength_rows_equal_the_protocol_run_at_that_strength(evaluated, tiny_run):
     workdir, cache = tiny_run
     _, folder = evaluated
@@ -897,8 +915,9 @@ def test_extra_strength_rows_equal_the_protocol_run_at_that_strength(evaluated, 
     ctx.cfg.extra_strengths = "1.5"
     rows, preds = protocol.transfer_replication(ctx, 0)
     assert "model_x1.5" in rows and "model_x1.5" in preds["rows"]
-    alone = _tiny_context(workdir, cache, folder)
-    alone.cfg.strength = 1.5
+    cfg = _tiny_eval_config()
+    cfg.strength = 1.5
+    alone = protocol.Context(ctx.run, ctx.ds, ctx.evaluators, cfg)  # the same networks, nothing kept
     want, _ = protocol.transfer_replication(alone, 0)
     assert rows["model_x1.5"]["sra"] == want["model"]["sra"] and rows["model_x1.5"]["cra"] == want["model"]["cra"]
     assert rows["model"] != want["model"]

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from jaxstyle import bvh, inference, transfer
-from jaxstyle.cli import STRENGTH, main
+from jaxstyle.cli import main
 from jaxstyle.training.run_files import RunError
 
 
@@ -60,7 +60,7 @@ def test_style_label_on_the_command_line(pretrained, xia_dir, tiny_run, tmp_path
     assert bvh.read(out).num_frames == bvh.read(xia_dir / "neutral_18_000.bvh").num_frames
     np.testing.assert_allclose(np.load(out.with_suffix(".npy")),
                                transfer.stylize(pretrained, transfer.load_clip(xia_dir / "neutral_18_000.bvh"),
-                                                "old", STRENGTH)[0], rtol=1e-5, atol=1e-5)
+                                                "old")[0], rtol=1e-5, atol=1e-5)
 
     code = main(["generate", "--action", "walk", "--style-label", "old", "--n", "1", "--out", str(tmp_path / "g"),
                  "--ik-steps", "0"])

@@ -7,12 +7,14 @@ import re
 import shutil
 import subprocess
 import sys
+import types
 
 import numpy as np
 import pytest
 
 from conftest import REPO, data_dir, scaled_segments
 from jaxstyle import bvh, kinematics, retarget, skeleton, transfer
+from jaxstyle import cli as cli_lib
 from jaxstyle.data import preprocess, synthetic
 from jaxstyle.training.run_files import RunError
 
@@ -283,23 +285,19 @@ def test_strength_moves_the_code_from_the_contents_own_to_the_references(run_dir
 
 
 def test_stylize_strength_on_the_command_line(run_dir, clips, tmp_path, cli):
-    out = tmp_path / "s" / "half.bvh"
-    proc = cli("stylize", "--ckpt", run_dir, "--content", clips["neutral"], "--style", clips["angry"],
-               "--out", out, "--strength", 0.5, "--ik-steps", 5)
-    assert proc.returncode == 0, proc.stderr
-    assert "at strength 0.5" in proc.stdout and out.is_file()
+    # without --strength: the command line's own default with a reference clip, not the paper's 1 (a given
+    # --strength reaches stylize: the style-file test)
     from jaxstyle import inference
-    pair = transfer.load_clip(clips["neutral"]), transfer.load_clip(clips["angry"])
-    expected, _ = transfer.stylize(inference.load_run(run_dir), *pair, 0.5)
-    np.testing.assert_allclose(np.load(out.with_suffix(".npy")), expected, rtol=1e-5, atol=1e-5)
-    # without --strength: the command line's own default, not the paper's 1
-    from jaxstyle import cli as cli_lib
     out = tmp_path / "s" / "default.bvh"
     proc = cli("stylize", "--ckpt", run_dir, "--content", clips["neutral"], "--style", clips["angry"],
                "--out", out, "--ik-steps", 5)
     assert proc.returncode == 0 and f"at strength {cli_lib.STRENGTH:g}" in proc.stdout, proc.stderr
+    pair = transfer.load_clip(clips["neutral"]), transfer.load_clip(clips["angry"])
     expected, _ = transfer.stylize(inference.load_run(run_dir), *pair, cli_lib.STRENGTH)
     np.testing.assert_allclose(np.load(out.with_suffix(".npy")), expected, rtol=1e-5, atol=1e-5)
+    label_run = types.SimpleNamespace(label_conditioned=True)
+    assert cli_lib.default_strength(label_run, pair[1]) == 1.0  # the only strength a label-conditioned run has
+    assert cli_lib.default_strength(inference.load_run(run_dir), "old") == 1.0  # a named style keeps 1
     proc = cli("stylize", "--ckpt", run_dir, "--content", clips["neutral"], "--style", clips["angry"],
                "--out", tmp_path / "bad" / "x.bvh", "--strength", -1)
     assert proc.returncode == 2 and "--strength -1.0: give a finite number >= 0" in proc.stderr, proc.stderr
@@ -483,10 +481,12 @@ def test_adapt_fits_a_style_file_that_stylize_takes_and_another_model_refuses(ru
     np.testing.assert_allclose(fitted, expected, rtol=1e-6, atol=1e-6)
     out = tmp_path / "fitted.bvh"
     proc = cli("stylize", "--ckpt", run_dir, "--content", clips["neutral"], "--style-file", style_file,
-               "--out", out, "--ik-steps", 0, "--strength", 1)
+               "--out", out, "--ik-steps", 0, "--strength", 0.5)
     assert proc.returncode == 0, proc.stderr
-    assert "in the style 'angry-fit'" in proc.stdout
-    np.testing.assert_allclose(np.load(out.with_suffix(".npy")), fitted, rtol=1e-5, atol=1e-5)
+    assert "in the style 'angry-fit'" in proc.stdout and "at strength 0.5" in proc.stdout
+    np.testing.assert_allclose(np.load(out.with_suffix(".npy")), transfer.stylize(run, content, code, 0.5)[0],
+                               rtol=1e-5, atol=1e-5)
+    assert cli_lib.default_strength(run, code) == 1.0  # without --strength a style file keeps 1
     # another model (the run at another step) refuses the file, naming it; so does a file that is not one
     proc = cli("stylize", "--ckpt", two_step_run, "--content", clips["neutral"], "--style-file", style_file,
                "--out", tmp_path / "other.bvh")

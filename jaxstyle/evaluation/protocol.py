@@ -167,15 +167,24 @@ def extra_strengths(cfg) -> tuple[float, ...]:
         values = tuple(check_strength(v.strip()) for v in text.split(",") if v.strip())
     except ValueError as e:
         raise ValueError(f"eval config extra_strengths={text!r}: {e}") from None
-    if len(set(values)) < len(values) or strength(cfg) in values:
+    keys = [strength_row(a) for a in values + (strength(cfg),)]
+    if len(set(keys)) < len(keys):
         raise ValueError(f"eval config extra_strengths={text!r}: names a strength twice (the protocol's own is "
                          f"{strength(cfg):g})")
     return values
 
 
+STRENGTH_ROW = "model_x"
+
+
 def strength_row(at: float) -> str:
     """The Table 2 row key of an extra strength."""
-    return f"model_x{at:g}"
+    return f"{STRENGTH_ROW}{at:g}"
+
+
+def row_strength(row: str) -> str | None:
+    """The strength (as written in the key) of an extra strength's row key (``strength_row``), else None."""
+    return row[len(STRENGTH_ROW):] if row.startswith(STRENGTH_ROW) else None
 
 
 def generation_sample_count(ds: MotionDataset, cfg, pool: np.ndarray | None = None) -> int:
@@ -381,7 +390,7 @@ def merge_tallies(tallies: list[dict[str, dict[str, Any]]], actions: list[str]) 
                     got["cra"] += hits["cra"]
                     got["sra"] += hits["sra"]
                     got["pairs"] += hits.get("pairs", entry["pairs"])
-    return {a: out[a] for a in actions if a in out}
+    return {a: out[a] for a in list(actions) + [a for a in out if a not in actions] if a in out}
 
 
 def window_skating_ratios(ctx: Context, indices: np.ndarray) -> np.ndarray:

@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 
 from jaxstyle.evaluation import independent
+from jaxstyle.evaluation.protocol import merge_tallies, row_strength
 
 # (key, column title, shown as percent)
 GENERATION_COLUMNS = (("fid", "FID (lower)", False), ("kid", "KID (lower)", False), ("accuracy", "Accuracy %", True),
@@ -78,13 +79,13 @@ def _samples(results: dict[str, Any]) -> str:
 
 def transfer_rows(tr: dict[str, Any]) -> list[tuple[str, str]]:
     """Table 2's (row key, title) present in `tr`, the extra strengths' rows (``protocol.strength_row``) after Ours."""
-    extra = sorted((k for k in tr if k.startswith("model_x")), key=lambda k: float(k[len("model_x"):]))
+    extra = sorted((k for k in tr if row_strength(k)), key=lambda k: float(row_strength(k)))
     rows = []
     for key, title in TRANSFER_ROWS:
         if key in tr:
             rows.append((key, title))
         if key == "model":
-            rows += [(k, f"Ours, strength {k[len('model_x'):]} (not the paper's)") for k in extra]
+            rows += [(k, f"Ours, strength {row_strength(k)} (not the paper's)") for k in extra]
     return rows
 
 
@@ -139,7 +140,7 @@ def by_action_table(results: dict[str, Any], markdown: bool = False) -> str:
     rows = [k for k in order if any(k in e for e in pooled.values())]
     short = {"no_transfer": "no transfer", "model": "Ours", "named": "style named"}
     header = ["content action", "contents: windows (clips)", "pairs"] + [
-        short.get(k, f"strength {k[len('model_x'):]}") + ": CRA / SRA %" for k in rows]
+        short.get(k, f"strength {row_strength(k)}") + ": CRA / SRA %" for k in rows]
 
     def pct(hits, n):
         return f"{100 * hits / n:.1f}" if n else "n/a"
@@ -157,7 +158,7 @@ def by_action_table(results: dict[str, Any], markdown: bool = False) -> str:
     body = []
     for action, entry in pooled.items():
         runs = [r.get(action) or {} for r in per_run] if per_run else None
-        clips = {w.split("@")[0] for w in entry["windows"]}
+        clips = {w.rsplit("@", 1)[0] for w in entry["windows"]}
         body.append([action, f"{len(entry['windows'])} ({len(clips)})", str(entry["pairs"])]
                     + [cell_of(entry, k, runs) for k in rows])
     note = BY_ACTION_NOTE.format(runs=f" and the {len(per_run)} runs (their validation splits)" if per_run else "",
@@ -236,7 +237,6 @@ def group_results(runs: list[tuple[str, dict]]) -> dict[str, Any]:
         out[section] = grouped or None
     tallies = [res.get("transfer_by_action") for _, res in runs]
     if all(tallies):
-        from jaxstyle.evaluation.protocol import merge_tallies
         actions = first.get("actions") or list(dict.fromkeys(a for t in tallies for a in t))
         out["transfer_by_action"] = merge_tallies(tallies, actions)
         out["transfer_by_action_runs"] = tallies

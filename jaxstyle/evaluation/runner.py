@@ -38,6 +38,8 @@ def _collect(per_rep: list[dict[str, dict[str, float]]]) -> dict[str, dict[str, 
 
 def eval_settings_key(cfg) -> str:
     settings = json.loads(cfg.to_json_best_effort())
+    # the extra strengths as their rows: "1.5,1.25" and "1.25, 1.5" are one setting
+    settings["extra_strengths"] = ",".join(sorted(f"{a:g}" for a in protocol.extra_strengths(cfg)))
     for name, default in (("strength", 1.0), ("weights", "average"), ("extra_strengths", "")):
         if settings.get(name) == default:  # the default keeps the key it had before the setting existed
             del settings[name]
