@@ -317,14 +317,6 @@ def adapt(run: Run, clips: list[Clip], name: str, restyled: bool = True) -> Styl
     if len(x) > ADAPT_WINDOWS:
         keep = np.linspace(0, len(x) - 1, ADAPT_WINDOWS).round().astype(int)
         x, m = x[keep], m[keep]
-    code, losses = fit_windows(run, x, m, restyled)
-    return StyleCode(name=name, code=code, model=run.stylizer_fingerprint,
-                     clips=tuple(clip.path for clip in clips), fit=losses)
-
-
-def fit_windows(run: Run, x: np.ndarray, m: np.ndarray, restyled: bool = True) -> tuple[np.ndarray, tuple]:
-    """``adapt``'s fit on standardised windows `x` [B, T, J, 3] (frame masks `m`): the code [J, D] and the fit's
-    (first, last) loss."""
     start = batching.over_batches(run.style_code, x, m, size=WINDOWS_PER_CALL).mean(axis=0)
     cf = batching.over_batches(run.content_features, x, m, size=WINDOWS_PER_CALL)
     if restyled and run.codes_per_style:
@@ -335,7 +327,8 @@ def fit_windows(run: Run, x: np.ndarray, m: np.ndarray, restyled: bool = True) -
     m = np.concatenate([m, np.zeros((pad, m.shape[1]), bool)])
     fit = batching.bound(run.graphdefs["stylizer"], _fit_code, run.params["stylizer"])
     code, losses = fit(cf, x, m, np.asarray(start, np.float32))
-    return np.asarray(code), (float(losses[0]), float(losses[-1]))
+    return StyleCode(name=name, code=np.asarray(code), model=run.stylizer_fingerprint,
+                     clips=tuple(clip.path for clip in clips), fit=(float(losses[0]), float(losses[-1])))
 
 
 def _with_restyled(run: Run, cf: np.ndarray, x: np.ndarray, m: np.ndarray):
