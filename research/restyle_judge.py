@@ -118,9 +118,8 @@ def judge_run(ckpt: str, data: pathlib.Path, judge: Judge | None, strength: floa
             for who, got in verdicts.items():
                 counts[who, "action"] += got["action"] == action
                 counts[who, "both"] += got["action"] == action and got["style per action"] == target
-                for kind in ("action", "style per action"):
-                    hit = got["action"] == action if kind == "action" else got[kind] == target
-                    counts["by action", files[name].action, who, kind] += hit
+                counts["by action", files[name].action, who, "action"] += got["action"] == action
+                counts["by action", files[name].action, who, "style per action"] += got["style per action"] == target
                 for kind in STYLE_JUDGES:
                     counts[who, kind] += got[kind] == target
                     if "real" in verdicts and who == "result":

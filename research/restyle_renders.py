@@ -4,7 +4,8 @@
 
 One PNG per content (`<action>_old_proud_walks.png`): the content, then for each walk reference the result at each
 strength (``transfer.stylize`` on the whole clip, as `jaxstyle stylize` does), poses posed in place. Prints, per
-result, the mean per-joint distance from the content in body heights (how far the style moved it).
+result, the mean per-joint distance from the content in the content's standing heights
+(``retarget.skeleton_height``: how far the style moved it).
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ import pathlib
 import numpy as np
 from common import load_ckpt
 
-from jaxstyle import render, transfer
+from jaxstyle import render, retarget, transfer
 
 CONTENTS = (("punch", "neutral_18_000.bvh"), ("kick", "neutral_22_000.bvh"))
 REFERENCES = ("old_01_000.bvh", "proud_01_000.bvh")
@@ -42,7 +43,7 @@ def main() -> None:
                 if not rows:
                     rows.append(views["content"])
                     titles.append(f"content: {name}")
-                height = np.ptp(views["content"][..., 1], axis=-1).max()
+                    height = retarget.skeleton_height(views["content"])
                 moved = np.linalg.norm(views["result"] - views["content"], axis=-1).mean() / height
                 print(f"{name} + {ref_name} at strength {s:g}: {moved:.3f} body heights from the content")
                 rows.append(views["result"])
